@@ -1,0 +1,144 @@
+//! The control tick: lookahead, rules, PD wrench, RK4.
+
+use crate::body::{BodyState, Wrench};
+use crate::geometry::{rotation_vector, Pose, Quat, Vec3};
+use crate::params::{ControlParams, ParamError};
+use crate::path::{Path, SegmentClass};
+use crate::pursuit::{Cursor, Lookahead};
+use crate::rules::{Effect, RuleMask, RuleSet};
+use nalgebra::Quaternion;
+
+/// What one tick did. The state is the one at the end of the tick.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Output {
+    /// Ticks completed since the controller was made; time is `tick / rate_hz` seconds.
+    pub tick: u64,
+    /// Tool pose.
+    pub pose: Pose,
+    /// Linear velocity, m/s, world frame.
+    pub velocity: Vec3,
+    /// Angular velocity, rad/s, world frame.
+    pub angular_velocity: Vec3,
+    /// |velocity|, m/s.
+    pub speed: f32,
+    /// The untilted lookahead pose pursued during the tick.
+    pub reference: Pose,
+    /// Class at the lookahead point; `None` in transit between strokes and when done.
+    pub segment: Option<SegmentClass>,
+    /// Stroke being followed (or approached, in transit).
+    pub stroke: u16,
+    /// Which rules of the rule set acted.
+    pub rules_acted: RuleMask,
+    /// The last stroke's end has been reached; the tool holds it.
+    pub done: bool,
+}
+
+/// The fixed-rate controller. One [`Controller::step`] per tick.
+///
+/// The path and the rules are arguments of `step`, read once per tick: handing it another path
+/// or rule set between two ticks swaps them at that boundary, whole. A path whose fingerprint
+/// differs from the last one starts over from the body's current pose (with a transit to its
+/// first waypoint).
+#[derive(Clone, Debug)]
+pub struct Controller {
+    params: ControlParams,
+    dt: f32,
+    tick: u64,
+    state: BodyState,
+    cursor: Cursor,
+}
+
+impl Controller {
+    /// A controller at rest at `start`, with validated parameters.
+    pub fn new(params: ControlParams, start: Pose) -> Result<Self, ParamError> {
+        params.validate()?;
+        let empty: Path<0> = Path::new();
+        Ok(Self {
+            params,
+            dt: params.dt(),
+            tick: 0,
+            state: BodyState::at_rest(start.position, start.orientation),
+            cursor: Cursor::start(&empty, &start),
+        })
+    }
+
+    /// A controller at rest on the first waypoint of `path` (identity pose if it is empty).
+    pub fn at_start<const N: usize>(params: ControlParams, path: &Path<N>) -> Result<Self, ParamError> {
+        let start = path
+            .waypoint(0)
+            .map_or(Pose::at(Vec3::zeros()), |w| Pose { position: w.position, orientation: w.orientation });
+        Self::new(params, start)
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &ControlParams {
+        &self.params
+    }
+
+    /// Ticks completed.
+    pub fn tick(&self) -> u64 {
+        self.tick
+    }
+
+    /// The body's state now.
+    pub fn state(&self) -> &BodyState {
+        &self.state
+    }
+
+    /// Runs one tick on `path` with `rules`.
+    pub fn step<const N: usize>(&mut self, path: &Path<N>, rules: &RuleSet) -> Output {
+        let pose = Pose { position: self.state.position, orientation: self.state.orientation };
+        if self.cursor.fingerprint() != path.fingerprint() {
+            self.cursor = Cursor::start(path, &pose);
+            info!("controller: new path at tick {}", self.tick);
+        }
+        let look = self.cursor.lookahead(path, &pose, self.params.lookahead);
+        let effect = rules.effect(look.segment);
+        let wrench = self.wrench(&tilted(&look, &effect), effect.effort_scale);
+        self.cursor.advance(path, &look, &pose.position, self.params.arrival_tolerance);
+        self.state = self.state.integrate(&self.params.body, &wrench, self.dt);
+        self.tick = self.tick.wrapping_add(1);
+        Output {
+            tick: self.tick,
+            pose: Pose { position: self.state.position, orientation: self.state.orientation },
+            velocity: self.state.velocity,
+            angular_velocity: self.state.angular_velocity_world(),
+            speed: self.state.velocity.norm(),
+            reference: look.reference,
+            segment: look.segment,
+            stroke: look.stroke,
+            rules_acted: effect.acted,
+            done: look.done,
+        }
+    }
+
+    /// PD force and torque toward `target`, scaled by the effort rule.
+    fn wrench(&self, target: &Pose, scale: f32) -> Wrench {
+        let p = &self.params;
+        let s = &self.state;
+        let error = target.orientation.quaternion() * s.orientation.quaternion().conjugate();
+        let force = (target.position - s.position) * p.kp_linear - s.velocity * p.kd_linear;
+        let torque =
+            rotation_vector(&error) * p.kp_angular - s.angular_velocity_world() * p.kd_angular;
+        Wrench { force: force * scale, torque: torque * scale }
+    }
+}
+
+/// The lookahead pose with the orientation rule's tilt about `z × t` applied.
+fn tilted(look: &Lookahead, effect: &Effect) -> Pose {
+    let (cos_half, sin_half) = effect.tilt_half;
+    if sin_half == 0.0 {
+        return look.reference;
+    }
+    let q = look.reference.orientation;
+    let z = q * Vec3::z();
+    let side = z.cross(&look.tangent);
+    let n = side.norm();
+    // Travel along the tool axis has no lean direction: lean about the tool's own Y instead.
+    let axis = if n > 1e-6 { side / n } else { q * Vec3::y() };
+    let lean = Quaternion::new(cos_half, axis.x * sin_half, axis.y * sin_half, axis.z * sin_half);
+    Pose {
+        position: look.reference.position,
+        orientation: Quat::new_normalize(lean * q.quaternion()),
+    }
+}

@@ -1,0 +1,146 @@
+//! Controller and rigid-body parameters, SI units. Defaults are the paper's reference setting
+//! (mass 5, inertia 2·I, damping 20 / 4, gains 40 / 10, lookahead 20 mm) in metres, at 1 kHz.
+
+/// The tool modelled as a rigid body.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct RigidBody {
+    /// Mass, kg.
+    pub mass: f32,
+    /// Principal moments of inertia in the tool frame, kg·m².
+    pub inertia: [f32; 3],
+    /// Linear viscous damping, N·s/m.
+    pub linear_damping: f32,
+    /// Angular viscous damping, N·m·s/rad.
+    pub angular_damping: f32,
+}
+
+impl Default for RigidBody {
+    fn default() -> Self {
+        Self { mass: 5.0, inertia: [2.0; 3], linear_damping: 20.0, angular_damping: 4.0 }
+    }
+}
+
+/// Everything the controller needs besides the path and the rules.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ControlParams {
+    /// Control rate, ticks per second. dt = 1 / rate_hz.
+    pub rate_hz: u32,
+    /// Lookahead arc length, metres. Nominal speed is kp_linear · lookahead / linear_damping.
+    pub lookahead: f32,
+    /// Proportional gain on position error, N/m.
+    pub kp_linear: f32,
+    /// Derivative gain on linear velocity, N·s/m (the reference setting uses the body's own
+    /// damping instead: 0).
+    pub kd_linear: f32,
+    /// Proportional gain on the rotation-vector error, N·m/rad.
+    pub kp_angular: f32,
+    /// Derivative gain on angular velocity, N·m·s/rad (reference: 0).
+    pub kd_angular: f32,
+    /// Distance to a stroke's end (or start) under which it counts as reached, metres.
+    pub arrival_tolerance: f32,
+    /// The tool.
+    pub body: RigidBody,
+}
+
+impl Default for ControlParams {
+    fn default() -> Self {
+        Self {
+            rate_hz: 1000,
+            lookahead: 0.020,
+            kp_linear: 40.0,
+            kd_linear: 0.0,
+            kp_angular: 10.0,
+            kd_angular: 0.0,
+            arrival_tolerance: 0.001,
+            body: RigidBody::default(),
+        }
+    }
+}
+
+/// Which parameter is unusable.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum ParamError {
+    /// Zero, negative, NaN or infinite where a positive number is needed.
+    NotPositive(&'static str),
+    /// Negative, NaN or infinite where a non-negative number is needed.
+    Negative(&'static str),
+    /// rate_hz outside 10..=100_000.
+    Rate,
+    /// The rate is too low for these gains: RK4 would leave its accurate region. The named
+    /// parameter is the one that, with the rate, breaks `dt · λ <= 1` for the fastest mode
+    /// at the largest effort scale (3).
+    TooStiff(&'static str),
+}
+
+impl core::fmt::Display for ParamError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ParamError::NotPositive(name) => write!(f, "{name} must be positive and finite"),
+            ParamError::Negative(name) => write!(f, "{name} must be non-negative and finite"),
+            ParamError::Rate => write!(f, "rate_hz must lie in 10..=100000"),
+            ParamError::TooStiff(name) => {
+                write!(f, "{name} is too stiff for rate_hz: raise the rate or lower the gain")
+            }
+        }
+    }
+}
+
+/// Largest effort scale a rule may apply (see [`crate::RuleKind::range`]).
+const MAX_EFFORT_SCALE: f32 = 3.0;
+
+impl ControlParams {
+    /// Time step, seconds.
+    pub fn dt(&self) -> f32 {
+        1.0 / self.rate_hz as f32
+    }
+
+    /// Steady-state straight-line speed with no rules, m/s.
+    pub fn nominal_speed(&self) -> f32 {
+        self.kp_linear * self.lookahead / (self.body.linear_damping + self.kd_linear)
+    }
+
+    /// Checks signs, finiteness and that every mode is resolved by the step.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if !(10..=100_000).contains(&self.rate_hz) {
+            return Err(ParamError::Rate);
+        }
+        let b = &self.body;
+        let positive = [
+            ("lookahead", self.lookahead),
+            ("kp_linear", self.kp_linear),
+            ("kp_angular", self.kp_angular),
+            ("arrival_tolerance", self.arrival_tolerance),
+            ("body.mass", b.mass),
+            ("body.inertia[0]", b.inertia[0]),
+            ("body.inertia[1]", b.inertia[1]),
+            ("body.inertia[2]", b.inertia[2]),
+            ("body.linear_damping", b.linear_damping),
+            ("body.angular_damping", b.angular_damping),
+        ];
+        if let Some((name, _)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+            return Err(ParamError::NotPositive(name));
+        }
+        let non_negative = [("kd_linear", self.kd_linear), ("kd_angular", self.kd_angular)];
+        if let Some((name, _)) = non_negative.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+            return Err(ParamError::Negative(name));
+        }
+        let dt = self.dt();
+        let s = MAX_EFFORT_SCALE;
+        let min_inertia = b.inertia[0].min(b.inertia[1]).min(b.inertia[2]);
+        let modes = [
+            ("kp_linear", libm::sqrtf(s * self.kp_linear / b.mass)),
+            ("kd_linear", (b.linear_damping + s * self.kd_linear) / b.mass),
+            ("kp_angular", libm::sqrtf(s * self.kp_angular / min_inertia)),
+            ("kd_angular", (b.angular_damping + s * self.kd_angular) / min_inertia),
+        ];
+        match modes.iter().find(|(_, rate)| dt * rate > 1.0) {
+            Some((name, _)) => Err(ParamError::TooStiff(name)),
+            None => Ok(()),
+        }
+    }
+}
+
+impl core::error::Error for ParamError {}

@@ -1,0 +1,257 @@
+//! Tagged paths: waypoints with a segment class, grouped into strokes, with arc length.
+
+use crate::digest::Fnv64;
+use crate::geometry::{Quat, Vec3};
+use heapless::Vec;
+
+/// Geometric class of a path segment, decided before execution (by segmentation or by the
+/// planner). Rules are conditioned on it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum SegmentClass {
+    /// Locally straight: points lie on a line within the segmentation threshold.
+    Straight,
+    /// Anything else: bends, corners, crossings.
+    Corner,
+}
+
+impl SegmentClass {
+    /// Lower-case name as written in files (`straight`, `corner`).
+    pub fn name(self) -> &'static str {
+        match self {
+            SegmentClass::Straight => "straight",
+            SegmentClass::Corner => "corner",
+        }
+    }
+}
+
+/// One pose of a planned path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Waypoint {
+    /// Tool-centre point, metres, world frame.
+    pub position: Vec3,
+    /// Tool orientation (+Z toward the surface).
+    pub orientation: Quat,
+    /// Stroke id; strokes run in increasing id order, each a contiguous block of waypoints.
+    pub stroke: u16,
+    /// Class of the path around this waypoint.
+    pub segment: SegmentClass,
+}
+
+/// Why a waypoint was refused. `index` is the waypoint's position in the path (0-based).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum PathError {
+    /// The path already holds its capacity of waypoints.
+    Full {
+        /// The path's capacity `N`.
+        capacity: usize,
+    },
+    /// A coordinate or quaternion component is NaN or infinite.
+    NotFinite {
+        /// Waypoint index.
+        index: usize,
+    },
+    /// The quaternion's norm is off 1 by more than 1e-3 (it is renormalised within that).
+    NotUnitQuaternion {
+        /// Waypoint index.
+        index: usize,
+    },
+    /// The stroke id went down: strokes must appear in increasing order.
+    StrokeOrder {
+        /// Waypoint index.
+        index: usize,
+    },
+    /// The waypoint is within 1 µm of the previous one in the same stroke.
+    Duplicate {
+        /// Waypoint index.
+        index: usize,
+    },
+    /// The waypoint lies more than 1 km from the origin (f32 could not resolve the motion).
+    OutOfRange {
+        /// Waypoint index.
+        index: usize,
+    },
+}
+
+impl core::fmt::Display for PathError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            PathError::Full { capacity } => write!(f, "path is full ({capacity} waypoints)"),
+            PathError::NotFinite { index } => write!(f, "waypoint {index}: non-finite value"),
+            PathError::NotUnitQuaternion { index } => {
+                write!(f, "waypoint {index}: quaternion norm is not 1 (±1e-3)")
+            }
+            PathError::StrokeOrder { index } => {
+                write!(f, "waypoint {index}: stroke id is lower than the previous stroke's")
+            }
+            PathError::Duplicate { index } => {
+                write!(f, "waypoint {index}: within 1 µm of the previous waypoint")
+            }
+            PathError::OutOfRange { index } => {
+                write!(f, "waypoint {index}: more than 1 km from the origin")
+            }
+        }
+    }
+}
+
+/// Distance below which two consecutive waypoints are one (metres).
+const MIN_SPACING_M: f32 = 1e-6;
+/// Largest coordinate magnitude accepted (metres).
+const MAX_COORDINATE_M: f32 = 1000.0;
+
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Node {
+    pub(crate) waypoint: Waypoint,
+    /// Arc length from the start of this node's stroke, metres.
+    pub(crate) arc: f32,
+}
+
+/// A planned path of at most `N` waypoints. Memory: `N` × 40 bytes plus a few words.
+///
+/// Build it with [`Path::push`] or [`Path::from_waypoints`]; every waypoint is validated as it
+/// comes in, so a `Path` that exists is one the controller can run.
+#[derive(Clone, Debug)]
+pub struct Path<const N: usize> {
+    nodes: Vec<Node, N>,
+    strokes: u16,
+    fingerprint: Fnv64,
+}
+
+impl<const N: usize> Default for Path<N> {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl<const N: usize> Path<N> {
+    /// An empty path.
+    pub const fn new() -> Self {
+        Self { nodes: Vec::new(), strokes: 0, fingerprint: Fnv64::new() }
+    }
+
+    /// A path from waypoints in order; the first invalid one is reported.
+    pub fn from_waypoints(waypoints: impl IntoIterator<Item = Waypoint>) -> Result<Self, PathError> {
+        let mut path = Self::new();
+        for w in waypoints {
+            path.push(w)?;
+        }
+        Ok(path)
+    }
+
+    /// Appends a waypoint after validating it. Its quaternion is renormalised.
+    pub fn push(&mut self, waypoint: Waypoint) -> Result<(), PathError> {
+        let index = self.nodes.len();
+        let waypoint = validated(waypoint, index)?;
+        let arc = match self.nodes.last() {
+            Some(prev) if prev.waypoint.stroke > waypoint.stroke => {
+                return Err(PathError::StrokeOrder { index })
+            }
+            Some(prev) if prev.waypoint.stroke == waypoint.stroke => {
+                let step = (waypoint.position - prev.waypoint.position).norm();
+                if step < MIN_SPACING_M {
+                    return Err(PathError::Duplicate { index });
+                }
+                prev.arc + step
+            }
+            _ => 0.0,
+        };
+        let new_stroke = arc == 0.0;
+        self.nodes.push(Node { waypoint, arc }).map_err(|_| PathError::Full { capacity: N })?;
+        if new_stroke {
+            self.strokes = self.strokes.saturating_add(1);
+        }
+        self.fingerprint.write_waypoint(&waypoint);
+        Ok(())
+    }
+
+    /// Removes every waypoint.
+    pub fn clear(&mut self) {
+        *self = Self::new();
+    }
+
+    /// Number of waypoints.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True when the path has no waypoint.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Capacity `N`.
+    pub const fn capacity(&self) -> usize {
+        N
+    }
+
+    /// Number of strokes.
+    pub fn stroke_count(&self) -> usize {
+        usize::from(self.strokes)
+    }
+
+    /// The waypoint at `index`.
+    pub fn waypoint(&self, index: usize) -> Option<&Waypoint> {
+        self.nodes.get(index).map(|n| &n.waypoint)
+    }
+
+    /// All waypoints in order.
+    pub fn waypoints(&self) -> impl Iterator<Item = &Waypoint> + '_ {
+        self.nodes.iter().map(|n| &n.waypoint)
+    }
+
+    /// Arc length from the start of the waypoint's stroke to it, metres.
+    pub fn arc_length(&self, index: usize) -> Option<f32> {
+        self.nodes.get(index).map(|n| n.arc)
+    }
+
+    /// Sum of the strokes' lengths, metres (transits between strokes not included).
+    pub fn length(&self) -> f32 {
+        self.nodes
+            .iter()
+            .zip(self.nodes.iter().skip(1))
+            .filter(|(_, b)| b.arc > 0.0)
+            .map(|(a, b)| b.arc - a.arc)
+            .sum()
+    }
+
+    /// A 64-bit digest of every waypoint's bits: equal paths have equal fingerprints. The
+    /// controller uses it to notice, at a tick boundary, that it was handed a different path.
+    pub fn fingerprint(&self) -> u64 {
+        self.fingerprint.finish()
+    }
+
+    pub(crate) fn node(&self, index: u32) -> Option<&Node> {
+        self.nodes.get(index as usize)
+    }
+
+    /// True when waypoints `index` and `index + 1` exist and belong to the same stroke.
+    pub(crate) fn has_segment(&self, index: u32) -> bool {
+        match (self.node(index), self.node(index.saturating_add(1))) {
+            (Some(a), Some(b)) => a.waypoint.stroke == b.waypoint.stroke,
+            _ => false,
+        }
+    }
+}
+
+fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
+    let q = w.orientation.quaternion();
+    let finite = w.position.iter().chain(q.coords.iter()).all(|c| c.is_finite());
+    if !finite {
+        return Err(PathError::NotFinite { index });
+    }
+    if w.position.iter().any(|c| c.abs() > MAX_COORDINATE_M) {
+        return Err(PathError::OutOfRange { index });
+    }
+    let norm = q.norm();
+    if (norm - 1.0).abs() > 1e-3 {
+        return Err(PathError::NotUnitQuaternion { index });
+    }
+    w.orientation = Quat::new_unchecked(q / norm);
+    Ok(w)
+}
+
+impl core::error::Error for PathError {}

@@ -1,0 +1,289 @@
+//! The rule vocabulary: an activation condition (a segment class) plus an override of either the
+//! control effort (velocity) or the target (orientation). A new rule kind is one variant of
+//! [`RuleKind`] and one arm in [`Effect::add`].
+
+use crate::path::SegmentClass;
+use heapless::Vec;
+
+/// Most rules a [`RuleSet`] holds.
+pub const MAX_RULES: usize = 8;
+
+/// What a rule overrides.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum RuleKind {
+    /// Scales force and torque by `value` (dimensionless, 0.1..=3.0): in steady state the speed
+    /// scales by the same factor.
+    VelocityScale,
+    /// Tilts the target orientation by `value` radians (|value| <= 0.6) about the axis
+    /// `z × t` (tool axis cross path tangent): positive values lean the spray direction forward,
+    /// toward the direction of travel (a push angle), negative values drag.
+    OrientationOffset,
+}
+
+impl RuleKind {
+    /// Valid range of `value`, inclusive.
+    pub fn range(self) -> (f32, f32) {
+        match self {
+            RuleKind::VelocityScale => (0.1, 3.0),
+            RuleKind::OrientationOffset => (-0.6, 0.6),
+        }
+    }
+
+    /// The value that leaves execution unchanged.
+    pub fn neutral(self) -> f32 {
+        match self {
+            RuleKind::VelocityScale => 1.0,
+            RuleKind::OrientationOffset => 0.0,
+        }
+    }
+
+    /// Name as written in rules files.
+    pub fn name(self) -> &'static str {
+        match self {
+            RuleKind::VelocityScale => "velocity_scale",
+            RuleKind::OrientationOffset => "orientation_offset",
+        }
+    }
+}
+
+/// Which segments a rule acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Target {
+    /// Straight segments.
+    Straight,
+    /// Corner segments.
+    Corner,
+    /// No segment: the rule is inactive.
+    None,
+}
+
+impl Target {
+    fn matches(self, class: SegmentClass) -> bool {
+        matches!(
+            (self, class),
+            (Target::Straight, SegmentClass::Straight) | (Target::Corner, SegmentClass::Corner)
+        )
+    }
+
+    /// Name as written in rules files.
+    pub fn name(self) -> &'static str {
+        match self {
+            Target::Straight => "straight",
+            Target::Corner => "corner",
+            Target::None => "none",
+        }
+    }
+}
+
+/// One rule: when the segment at the lookahead is `target`, apply `kind` with `value`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct Rule {
+    /// What the rule overrides.
+    pub kind: RuleKind,
+    /// Where it acts.
+    pub target: Target,
+    /// Its parameter, in the kind's unit.
+    pub value: f32,
+}
+
+/// What was wrong with a rule; `index` is its position in the rule list.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum RuleError {
+    /// The value is NaN or infinite.
+    NotFinite {
+        /// Position of the rule in the list.
+        index: usize,
+        /// Its kind.
+        kind: RuleKind,
+    },
+    /// The value lies outside the kind's range.
+    OutOfRange {
+        /// Position of the rule in the list.
+        index: usize,
+        /// Its kind.
+        kind: RuleKind,
+        /// The value given.
+        value: f32,
+        /// Smallest valid value.
+        min: f32,
+        /// Largest valid value.
+        max: f32,
+    },
+    /// More than [`MAX_RULES`] rules.
+    TooMany {
+        /// [`MAX_RULES`].
+        max: usize,
+    },
+}
+
+impl core::fmt::Display for RuleError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RuleError::NotFinite { index, kind } => {
+                write!(f, "rule {index} ({}): value is not finite", kind.name())
+            }
+            RuleError::OutOfRange { index, kind, value, min, max } => write!(
+                f,
+                "rule {index} ({}): value {value} is outside {min}..={max}",
+                kind.name()
+            ),
+            RuleError::TooMany { max } => write!(f, "more than {max} rules"),
+        }
+    }
+}
+
+impl Rule {
+    /// Checks the value against the kind's range.
+    pub fn validate(&self, index: usize) -> Result<(), RuleError> {
+        let (min, max) = self.kind.range();
+        if !self.value.is_finite() {
+            return Err(RuleError::NotFinite { index, kind: self.kind });
+        }
+        if self.value < min || self.value > max {
+            return Err(RuleError::OutOfRange { index, kind: self.kind, value: self.value, min, max });
+        }
+        Ok(())
+    }
+}
+
+/// Bit `i` set means rule `i` of the set acted on this tick.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub struct RuleMask(u8);
+
+impl RuleMask {
+    /// The raw bits.
+    pub fn bits(self) -> u8 {
+        self.0
+    }
+
+    /// True when rule `index` acted.
+    pub fn contains(self, index: usize) -> bool {
+        index < MAX_RULES && self.0 & (1 << index) != 0
+    }
+
+    fn with(self, index: usize) -> Self {
+        Self(self.0 | 1u8.checked_shl(index as u32).unwrap_or(0))
+    }
+
+    fn without_kind(self, rules: &[Rule], kind: RuleKind) -> Self {
+        let mut bits = self.0;
+        for (i, r) in rules.iter().enumerate() {
+            if r.kind == kind {
+                bits &= !1u8.checked_shl(i as u32).unwrap_or(0);
+            }
+        }
+        Self(bits)
+    }
+}
+
+/// The combined override for one segment class.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Effect {
+    /// Factor on force and torque.
+    pub effort_scale: f32,
+    /// Tilt about the path-relative axis, radians.
+    pub tilt: f32,
+    /// Which rules contributed.
+    pub acted: RuleMask,
+    /// cos and sin of tilt / 2, worked out once per rule set.
+    pub(crate) tilt_half: (f32, f32),
+}
+
+impl Effect {
+    const NEUTRAL: Effect =
+        Effect { effort_scale: 1.0, tilt: 0.0, acted: RuleMask(0), tilt_half: (1.0, 0.0) };
+
+    /// Adds rule `index`. Target overrides compose in sequence (tilts add); effort overrides
+    /// never compound: the largest deviation from 1 wins.
+    fn add(mut self, rules: &[Rule], index: usize, rule: &Rule) -> Self {
+        match rule.kind {
+            RuleKind::VelocityScale => {
+                if (rule.value - 1.0).abs() > (self.effort_scale - 1.0).abs() {
+                    self.effort_scale = rule.value;
+                    self.acted = self.acted.without_kind(rules, RuleKind::VelocityScale).with(index);
+                }
+            }
+            RuleKind::OrientationOffset => {
+                self.tilt += rule.value;
+                self.acted = self.acted.with(index);
+            }
+        }
+        self
+    }
+}
+
+impl Effect {
+    fn with_tilt_half(mut self) -> Self {
+        let half = 0.5 * self.tilt;
+        self.tilt_half = (libm::cosf(half), libm::sinf(half));
+        self
+    }
+}
+
+/// A validated set of at most [`MAX_RULES`] rules, with its effect per segment class worked out
+/// once, so applying it costs a lookup per tick.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RuleSet {
+    rules: Vec<Rule, MAX_RULES>,
+    straight: Effect,
+    corner: Effect,
+}
+
+impl Default for RuleSet {
+    fn default() -> Self {
+        Self::empty()
+    }
+}
+
+impl RuleSet {
+    /// No rules: the path runs at nominal speed and orientation.
+    pub const fn empty() -> Self {
+        Self { rules: Vec::new(), straight: Effect::NEUTRAL, corner: Effect::NEUTRAL }
+    }
+
+    /// Validates every rule; the whole set is refused if any rule is invalid.
+    pub fn new(rules: &[Rule]) -> Result<Self, RuleError> {
+        let mut set = Self::empty();
+        for (index, rule) in rules.iter().enumerate() {
+            rule.validate(index)?;
+            set.rules.push(*rule).map_err(|_| RuleError::TooMany { max: MAX_RULES })?;
+        }
+        set.straight = set.effect_on(SegmentClass::Straight);
+        set.corner = set.effect_on(SegmentClass::Corner);
+        Ok(set)
+    }
+
+    fn effect_on(&self, class: SegmentClass) -> Effect {
+        self.rules
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.target.matches(class))
+            .fold(Effect::NEUTRAL, |e, (i, r)| e.add(&self.rules, i, r))
+            .with_tilt_half()
+    }
+
+    /// The rules, in order.
+    pub fn rules(&self) -> &[Rule] {
+        &self.rules
+    }
+
+    /// The combined effect on a segment; `None` (transit, hold) is always neutral.
+    pub fn effect(&self, segment: Option<SegmentClass>) -> Effect {
+        match segment {
+            Some(SegmentClass::Straight) => self.straight,
+            Some(SegmentClass::Corner) => self.corner,
+            None => Effect::NEUTRAL,
+        }
+    }
+}
+
+impl core::error::Error for RuleError {}

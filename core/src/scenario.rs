@@ -1,0 +1,78 @@
+//! The built-in scenario shared by the firmware example and `knack scenario`: an L path of 301
+//! waypoints (two 0.3 m arms at 2 mm spacing, tool pointing down, corner-tagged within 20 mm of
+//! the bend), a velocity rule on straights and a tilt on corners, run for [`TICKS`] ticks at
+//! 1 kHz. Both sides fold every output sample into one FNV-1a digest; equal digests mean equal
+//! bits on every tick.
+
+use crate::digest::Fnv64;
+use crate::geometry::{Quat, Vec3};
+use crate::params::ControlParams;
+use crate::path::{Path, PathError, SegmentClass, Waypoint};
+use crate::rules::{Rule, RuleError, RuleKind, RuleSet, Target};
+use crate::{Controller, Output, ParamError};
+
+/// Waypoints in the scenario's path.
+pub const WAYPOINTS: usize = 301;
+/// Ticks the scenario runs.
+pub const TICKS: u64 = 15_000;
+/// Waypoint spacing, metres.
+const SPACING: f32 = 0.002;
+/// Waypoints per arm, the corner waypoint included in both.
+const ARM: usize = 151;
+/// Waypoints either side of the bend that are tagged corner (20 mm).
+const CORNER_HALF_WIDTH: usize = 10;
+
+/// Why the scenario could not run (never, for the built-in data; kept typed all the same).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ScenarioError {
+    /// The path was refused.
+    Path(PathError),
+    /// The rules were refused.
+    Rules(RuleError),
+    /// The parameters were refused.
+    Params(ParamError),
+}
+
+/// The scenario's path: +X for 0.3 m, then +Y for 0.3 m, at z = 0, tool +Z pointing down.
+pub fn path() -> Result<Path<WAYPOINTS>, ScenarioError> {
+    let down = Quat::from_axis_angle(&Vec3::x_axis(), core::f32::consts::PI);
+    let bend = (ARM - 1) as f32 * SPACING;
+    let waypoint = |i: usize| {
+        let position = if i < ARM {
+            Vec3::new(i as f32 * SPACING, 0.0, 0.0)
+        } else {
+            Vec3::new(bend, (i + 1 - ARM) as f32 * SPACING, 0.0)
+        };
+        let segment = if i.abs_diff(ARM - 1) <= CORNER_HALF_WIDTH {
+            SegmentClass::Corner
+        } else {
+            SegmentClass::Straight
+        };
+        Waypoint { position, orientation: down, stroke: 0, segment }
+    };
+    Path::from_waypoints((0..WAYPOINTS).map(waypoint)).map_err(ScenarioError::Path)
+}
+
+/// Velocity ×1.8 on straights, a 0.25 rad push angle on corners.
+pub fn rules() -> Result<RuleSet, ScenarioError> {
+    RuleSet::new(&[
+        Rule { kind: RuleKind::VelocityScale, target: Target::Straight, value: 1.8 },
+        Rule { kind: RuleKind::OrientationOffset, target: Target::Corner, value: 0.25 },
+    ])
+    .map_err(ScenarioError::Rules)
+}
+
+/// Runs the scenario, handing every output sample to `each`; returns the digest of all of them.
+pub fn run(mut each: impl FnMut(&Output)) -> Result<u64, ScenarioError> {
+    let path = path()?;
+    let rules = rules()?;
+    let mut controller =
+        Controller::at_start(ControlParams::default(), &path).map_err(ScenarioError::Params)?;
+    let mut digest = Fnv64::new();
+    for _ in 0..TICKS {
+        let out = controller.step(&path, &rules);
+        digest.write_output(&out);
+        each(&out);
+    }
+    Ok(digest.finish())
+}

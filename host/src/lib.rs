@@ -1,0 +1,2 @@
+//! # knack-host
+#![forbid(unsafe_code)]

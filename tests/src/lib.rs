@@ -1,0 +1,1 @@
+//! Integration tests live in `tests/`; this library holds the paths they share.
