@@ -1,6 +1,6 @@
 //! The control tick: lookahead, rules, PD wrench, RK4.
 
-use crate::body::{BodyState, Wrench};
+use crate::body::{BodyState, Dynamics, Wrench};
 use crate::geometry::{rotation_vector, Pose, Quat, Vec3};
 use crate::params::{ControlParams, ParamError};
 use crate::path::{Path, SegmentClass};
@@ -17,7 +17,7 @@ pub struct Output {
     pub pose: Pose,
     /// Linear velocity, m/s, world frame.
     pub velocity: Vec3,
-    /// Angular velocity, rad/s, world frame.
+    /// Angular velocity, rad/s, tool frame.
     pub angular_velocity: Vec3,
     /// |velocity|, m/s.
     pub speed: f32,
@@ -42,6 +42,7 @@ pub struct Output {
 #[derive(Clone, Debug)]
 pub struct Controller {
     params: ControlParams,
+    dynamics: Dynamics,
     dt: f32,
     tick: u64,
     state: BodyState,
@@ -55,6 +56,7 @@ impl Controller {
         let empty: Path<0> = Path::new();
         Ok(Self {
             params,
+            dynamics: Dynamics::new(&params.body),
             dt: params.dt(),
             tick: 0,
             state: BodyState::at_rest(start.position, start.orientation),
@@ -63,10 +65,14 @@ impl Controller {
     }
 
     /// A controller at rest on the first waypoint of `path` (identity pose if it is empty).
-    pub fn at_start<const N: usize>(params: ControlParams, path: &Path<N>) -> Result<Self, ParamError> {
-        let start = path
-            .waypoint(0)
-            .map_or(Pose::at(Vec3::zeros()), |w| Pose { position: w.position, orientation: w.orientation });
+    pub fn at_start<const N: usize>(
+        params: ControlParams,
+        path: &Path<N>,
+    ) -> Result<Self, ParamError> {
+        let start = path.waypoint(0).map_or(Pose::at(Vec3::zeros()), |w| Pose {
+            position: w.position,
+            orientation: w.orientation,
+        });
         Self::new(params, start)
     }
 
@@ -87,7 +93,10 @@ impl Controller {
 
     /// Runs one tick on `path` with `rules`.
     pub fn step<const N: usize>(&mut self, path: &Path<N>, rules: &RuleSet) -> Output {
-        let pose = Pose { position: self.state.position, orientation: self.state.orientation };
+        let pose = Pose {
+            position: self.state.position,
+            orientation: self.state.orientation,
+        };
         if self.cursor.fingerprint() != path.fingerprint() {
             self.cursor = Cursor::start(path, &pose);
             info!("controller: new path at tick {}", self.tick);
@@ -95,14 +104,18 @@ impl Controller {
         let look = self.cursor.lookahead(path, &pose, self.params.lookahead);
         let effect = rules.effect(look.segment);
         let wrench = self.wrench(&tilted(&look, &effect), effect.effort_scale);
-        self.cursor.advance(path, &look, &pose.position, self.params.arrival_tolerance);
-        self.state = self.state.integrate(&self.params.body, &wrench, self.dt);
+        self.cursor
+            .advance(path, &look, &pose.position, self.params.arrival_tolerance);
+        self.state = self.state.advance(&self.dynamics, &wrench, self.dt);
         self.tick = self.tick.wrapping_add(1);
         Output {
             tick: self.tick,
-            pose: Pose { position: self.state.position, orientation: self.state.orientation },
+            pose: Pose {
+                position: self.state.position,
+                orientation: self.state.orientation,
+            },
             velocity: self.state.velocity,
-            angular_velocity: self.state.angular_velocity_world(),
+            angular_velocity: self.state.angular_velocity,
             speed: self.state.velocity.norm(),
             reference: look.reference,
             segment: look.segment,
@@ -112,15 +125,19 @@ impl Controller {
         }
     }
 
-    /// PD force and torque toward `target`, scaled by the effort rule.
+    /// PD force (world frame) and torque (tool frame) toward `target`, scaled by the effort
+    /// rule. The torque acts on the rotation vector of q⁻¹ q_target, the orientation error seen
+    /// from the tool: the world-frame error rotvec(q_target q⁻¹) expressed in the tool frame.
     fn wrench(&self, target: &Pose, scale: f32) -> Wrench {
         let p = &self.params;
         let s = &self.state;
-        let error = target.orientation.quaternion() * s.orientation.quaternion().conjugate();
+        let error = s.orientation.quaternion().conjugate() * target.orientation.quaternion();
         let force = (target.position - s.position) * p.kp_linear - s.velocity * p.kd_linear;
-        let torque =
-            rotation_vector(&error) * p.kp_angular - s.angular_velocity_world() * p.kd_angular;
-        Wrench { force: force * scale, torque: torque * scale }
+        let torque = rotation_vector(&error) * p.kp_angular - s.angular_velocity * p.kd_angular;
+        Wrench {
+            force: force * scale,
+            torque: torque * scale,
+        }
     }
 }
 
@@ -136,9 +153,15 @@ fn tilted(look: &Lookahead, effect: &Effect) -> Pose {
     let n = side.norm();
     // Travel along the tool axis has no lean direction: lean about the tool's own Y instead.
     let axis = if n > 1e-6 { side / n } else { q * Vec3::y() };
-    let lean = Quaternion::new(cos_half, axis.x * sin_half, axis.y * sin_half, axis.z * sin_half);
+    let lean = Quaternion::new(
+        cos_half,
+        axis.x * sin_half,
+        axis.y * sin_half,
+        axis.z * sin_half,
+    );
+    // A product of unit quaternions: unit to rounding, and recomputed every tick.
     Pose {
         position: look.reference.position,
-        orientation: Quat::new_normalize(lean * q.quaternion()),
+        orientation: Quat::new_unchecked(lean * q.quaternion()),
     }
 }

@@ -58,7 +58,11 @@ impl Fnv64 {
         self.write_f32(o.speed);
         self.write_f32s(o.reference.position.iter());
         self.write_f32s(o.reference.orientation.coords.iter());
-        self.write(&[o.segment.map_or(0xff, |s| s as u8), o.rules_acted.bits(), u8::from(o.done)]);
+        self.write(&[
+            o.segment.map_or(0xff, |s| s as u8),
+            o.rules_acted.bits(),
+            u8::from(o.done),
+        ]);
         self.write(&o.stroke.to_le_bytes());
     }
 

@@ -21,7 +21,10 @@ pub struct Pose {
 impl Pose {
     /// The identity orientation at `position`.
     pub fn at(position: Vec3) -> Self {
-        Self { position, orientation: Quat::identity() }
+        Self {
+            position,
+            orientation: Quat::identity(),
+        }
     }
 
     /// The tool's +Z axis (spray direction) in the world frame.
@@ -32,10 +35,18 @@ impl Pose {
 
 /// Rotation vector (axis times angle, radians) of the shortest rotation `q`.
 pub fn rotation_vector(q: &Quaternion<f32>) -> Vec3 {
-    let (w, v) = if q.w < 0.0 { (-q.w, -q.imag()) } else { (q.w, q.imag()) };
+    let (w, v) = if q.w < 0.0 {
+        (-q.w, -q.imag())
+    } else {
+        (q.w, q.imag())
+    };
     let n = v.norm();
     // Below 1e-6 the series 2/w is exact to f32 precision and avoids 0/0.
-    let scale = if n > 1e-6 { 2.0 * libm::atan2f(n, w) / n } else { 2.0 / w.max(0.5) };
+    let scale = if n > 1e-6 {
+        2.0 * libm::atan2f(n, w) / n
+    } else {
+        2.0 / w.max(0.5)
+    };
     v * scale
 }
 
@@ -43,13 +54,22 @@ pub fn rotation_vector(q: &Quaternion<f32>) -> Vec3 {
 pub fn axis_angle(axis: &Vec3, angle: f32) -> Quat {
     let half = 0.5 * angle;
     let s = libm::sinf(half);
-    Quat::new_unchecked(Quaternion::new(libm::cosf(half), axis.x * s, axis.y * s, axis.z * s))
+    Quat::new_unchecked(Quaternion::new(
+        libm::cosf(half),
+        axis.x * s,
+        axis.y * s,
+        axis.z * s,
+    ))
 }
 
 /// Normalised linear interpolation between two orientations, along the shorter arc.
 pub fn nlerp(a: &Quat, b: &Quat, u: f32) -> Quat {
     let qa = a.quaternion();
-    let qb = if qa.dot(b.quaternion()) < 0.0 { -b.quaternion() } else { *b.quaternion() };
+    let qb = if qa.dot(b.quaternion()) < 0.0 {
+        -b.quaternion()
+    } else {
+        *b.quaternion()
+    };
     Quat::new_normalize(qa * (1.0 - u) + qb * u)
 }
 

@@ -17,7 +17,12 @@ pub struct RigidBody {
 
 impl Default for RigidBody {
     fn default() -> Self {
-        Self { mass: 5.0, inertia: [2.0; 3], linear_damping: 20.0, angular_damping: 4.0 }
+        Self {
+            mass: 5.0,
+            inertia: [2.0; 3],
+            linear_damping: 20.0,
+            angular_damping: 4.0,
+        }
     }
 }
 
@@ -70,8 +75,8 @@ pub enum ParamError {
     /// rate_hz outside 10..=100_000.
     Rate,
     /// The rate is too low for these gains: RK4 would leave its accurate region. The named
-    /// parameter is the one that, with the rate, breaks `dt · λ <= 1` for the fastest mode
-    /// at the largest effort scale (3).
+    /// ratio is the mode whose rate λ breaks `dt · λ <= 1` at the largest effort scale (3);
+    /// RK4 stays stable up to about 2.8, so this keeps a wide margin.
     TooStiff(&'static str),
 }
 
@@ -82,7 +87,10 @@ impl core::fmt::Display for ParamError {
             ParamError::Negative(name) => write!(f, "{name} must be non-negative and finite"),
             ParamError::Rate => write!(f, "rate_hz must lie in 10..=100000"),
             ParamError::TooStiff(name) => {
-                write!(f, "{name} is too stiff for rate_hz: raise the rate or lower the gain")
+                write!(
+                    f,
+                    "{name} is too stiff for rate_hz: raise the rate or lower the gain"
+                )
             }
         }
     }
@@ -123,18 +131,36 @@ impl ControlParams {
         if let Some((name, _)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return Err(ParamError::NotPositive(name));
         }
-        let non_negative = [("kd_linear", self.kd_linear), ("kd_angular", self.kd_angular)];
-        if let Some((name, _)) = non_negative.iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0)) {
+        let non_negative = [
+            ("kd_linear", self.kd_linear),
+            ("kd_angular", self.kd_angular),
+        ];
+        if let Some((name, _)) = non_negative
+            .iter()
+            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+        {
             return Err(ParamError::Negative(name));
         }
         let dt = self.dt();
         let s = MAX_EFFORT_SCALE;
         let min_inertia = b.inertia[0].min(b.inertia[1]).min(b.inertia[2]);
         let modes = [
-            ("kp_linear", libm::sqrtf(s * self.kp_linear / b.mass)),
-            ("kd_linear", (b.linear_damping + s * self.kd_linear) / b.mass),
-            ("kp_angular", libm::sqrtf(s * self.kp_angular / min_inertia)),
-            ("kd_angular", (b.angular_damping + s * self.kd_angular) / min_inertia),
+            (
+                "kp_linear / body.mass",
+                libm::sqrtf(s * self.kp_linear / b.mass),
+            ),
+            (
+                "(body.linear_damping + kd_linear) / body.mass",
+                (b.linear_damping + s * self.kd_linear) / b.mass,
+            ),
+            (
+                "kp_angular / body.inertia",
+                libm::sqrtf(s * self.kp_angular / min_inertia),
+            ),
+            (
+                "(body.angular_damping + kd_angular) / body.inertia",
+                (b.angular_damping + s * self.kd_angular) / min_inertia,
+            ),
         ];
         match modes.iter().find(|(_, rate)| dt * rate > 1.0) {
             Some((name, _)) => Err(ParamError::TooStiff(name)),

@@ -86,7 +86,10 @@ impl core::fmt::Display for PathError {
                 write!(f, "waypoint {index}: quaternion norm is not 1 (±1e-3)")
             }
             PathError::StrokeOrder { index } => {
-                write!(f, "waypoint {index}: stroke id is lower than the previous stroke's")
+                write!(
+                    f,
+                    "waypoint {index}: stroke id is lower than the previous stroke's"
+                )
             }
             PathError::Duplicate { index } => {
                 write!(f, "waypoint {index}: within 1 µm of the previous waypoint")
@@ -108,6 +111,10 @@ pub(crate) struct Node {
     pub(crate) waypoint: Waypoint,
     /// Arc length from the start of this node's stroke, metres.
     pub(crate) arc: f32,
+    /// 1 / length of the segment that starts here (0 at a stroke's end), 1/m.
+    pub(crate) inverse_length: f32,
+    /// No segment starts here: this is the last waypoint of its stroke.
+    pub(crate) ends_stroke: bool,
 }
 
 /// A planned path of at most `N` waypoints. Memory: `N` × 40 bytes plus a few words.
@@ -130,11 +137,17 @@ impl<const N: usize> Default for Path<N> {
 impl<const N: usize> Path<N> {
     /// An empty path.
     pub const fn new() -> Self {
-        Self { nodes: Vec::new(), strokes: 0, fingerprint: Fnv64::new() }
+        Self {
+            nodes: Vec::new(),
+            strokes: 0,
+            fingerprint: Fnv64::new(),
+        }
     }
 
     /// A path from waypoints in order; the first invalid one is reported.
-    pub fn from_waypoints(waypoints: impl IntoIterator<Item = Waypoint>) -> Result<Self, PathError> {
+    pub fn from_waypoints(
+        waypoints: impl IntoIterator<Item = Waypoint>,
+    ) -> Result<Self, PathError> {
         let mut path = Self::new();
         for w in waypoints {
             path.push(w)?;
@@ -160,9 +173,24 @@ impl<const N: usize> Path<N> {
             _ => 0.0,
         };
         let new_stroke = arc == 0.0;
-        self.nodes.push(Node { waypoint, arc }).map_err(|_| PathError::Full { capacity: N })?;
+        self.nodes
+            .push(Node {
+                waypoint,
+                arc,
+                inverse_length: 0.0,
+                ends_stroke: true,
+            })
+            .map_err(|_| PathError::Full { capacity: N })?;
         if new_stroke {
             self.strokes = self.strokes.saturating_add(1);
+        } else if let Some(prev) = self
+            .nodes
+            .len()
+            .checked_sub(2)
+            .and_then(|i| self.nodes.get_mut(i))
+        {
+            prev.ends_stroke = false;
+            prev.inverse_length = 1.0 / (arc - prev.arc);
         }
         self.fingerprint.write_waypoint(&waypoint);
         Ok(())
@@ -228,18 +256,30 @@ impl<const N: usize> Path<N> {
         self.nodes.get(index as usize)
     }
 
-    /// True when waypoints `index` and `index + 1` exist and belong to the same stroke.
-    pub(crate) fn has_segment(&self, index: u32) -> bool {
-        match (self.node(index), self.node(index.saturating_add(1))) {
-            (Some(a), Some(b)) => a.waypoint.stroke == b.waypoint.stroke,
-            _ => false,
+    /// Segment `index`: waypoints `index` and `index + 1`, when both are in one stroke.
+    pub(crate) fn segment(&self, index: u32) -> Option<(&Node, &Node)> {
+        let i = index as usize;
+        match self.nodes.get(i..i.saturating_add(2)) {
+            Some([a, b]) if !a.ends_stroke => Some((a, b)),
+            _ => None,
         }
+    }
+
+    /// True when segment `index` exists.
+    pub(crate) fn has_segment(&self, index: u32) -> bool {
+        self.nodes
+            .get(index as usize)
+            .is_some_and(|n| !n.ends_stroke)
     }
 }
 
 fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
     let q = w.orientation.quaternion();
-    let finite = w.position.iter().chain(q.coords.iter()).all(|c| c.is_finite());
+    let finite = w
+        .position
+        .iter()
+        .chain(q.coords.iter())
+        .all(|c| c.is_finite());
     if !finite {
         return Err(PathError::NotFinite { index });
     }

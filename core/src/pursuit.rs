@@ -59,11 +59,22 @@ impl Cursor {
     /// A cursor that starts `path` from the body's pose.
     pub(crate) fn start<const N: usize>(path: &Path<N>, body: &Pose) -> Self {
         let phase = if path.is_empty() {
-            Phase::Done { hold: *body, stroke: 0 }
+            Phase::Done {
+                hold: *body,
+                stroke: 0,
+            }
         } else {
-            Phase::Transit { from: body.position, to: 0 }
+            Phase::Transit {
+                from: body.position,
+                to: 0,
+            }
         };
-        Self { fingerprint: path.fingerprint(), phase, near: 0, ahead: 0 }
+        Self {
+            fingerprint: path.fingerprint(),
+            phase,
+            near: 0,
+            ahead: 0,
+        }
     }
 
     /// Fingerprint of the path this cursor belongs to.
@@ -107,13 +118,21 @@ impl Cursor {
                 Phase::Stroke
             }
             Phase::Stroke => {
-                let last = if path.has_segment(self.ahead) { self.ahead.saturating_add(1) } else { self.ahead };
+                let last = if path.has_segment(self.ahead) {
+                    self.ahead.saturating_add(1)
+                } else {
+                    self.ahead
+                };
                 let next = last.saturating_add(1);
                 match (path.node(last), path.node(next)) {
-                    (Some(end), Some(_)) => Phase::Transit { from: end.waypoint.position, to: next },
-                    (Some(end), None) => {
-                        Phase::Done { hold: pose_of(end), stroke: end.waypoint.stroke }
-                    }
+                    (Some(end), Some(_)) => Phase::Transit {
+                        from: end.waypoint.position,
+                        to: next,
+                    },
+                    (Some(end), None) => Phase::Done {
+                        hold: pose_of(end),
+                        stroke: end.waypoint.stroke,
+                    },
                     _ => self.phase,
                 }
             }
@@ -122,14 +141,18 @@ impl Cursor {
         debug!("cursor: phase change at waypoint {}", self.ahead);
     }
 
-    fn follow<const N: usize>(&mut self, path: &Path<N>, p: &Vec3, lookahead: f32) -> Option<Lookahead> {
+    fn follow<const N: usize>(
+        &mut self,
+        path: &Path<N>,
+        p: &Vec3,
+        lookahead: f32,
+    ) -> Option<Lookahead> {
         let (mut arc, mut dist2) = project(path, self.near, p)?;
         for _ in 0..MAX_SEARCH {
             let next = self.near.saturating_add(1);
-            if !path.has_segment(next) {
+            let Some((a, d2)) = path.segment(next).map(|s| project_on(s, p)) else {
                 break;
-            }
-            let (a, d2) = project(path, next, p)?;
+            };
             if d2 > dist2 {
                 break;
             }
@@ -139,28 +162,33 @@ impl Cursor {
         self.ahead = self.ahead.max(self.near);
         for _ in 0..MAX_SEARCH {
             let next = self.ahead.saturating_add(1);
-            if !path.has_segment(next) || path.node(next)?.arc > target_arc {
-                break;
+            match path.segment(next) {
+                Some((a, _)) if a.arc <= target_arc => self.ahead = next,
+                _ => break,
             }
-            self.ahead = next;
         }
-        let a = path.node(self.ahead)?;
-        if !path.has_segment(self.ahead) {
+        let Some((a, b)) = path.segment(self.ahead) else {
             // A stroke of one waypoint.
-            return Some(Lookahead { gate: Some(a.waypoint.position), ..on_node(a) });
-        }
-        let b = path.node(self.ahead.saturating_add(1))?;
-        let length = b.arc - a.arc;
-        let u = ((target_arc - a.arc) / length).clamp(0.0, 1.0);
+            let a = path.node(self.ahead)?;
+            return Some(Lookahead {
+                gate: Some(a.waypoint.position),
+                ..on_node(a)
+            });
+        };
+        let u = ((target_arc - a.arc) * a.inverse_length).clamp(0.0, 1.0);
         let chord = b.waypoint.position - a.waypoint.position;
-        let at_end = u >= 1.0 && !path.has_segment(self.ahead.saturating_add(1));
+        let at_end = u >= 1.0 && b.ends_stroke;
         Some(Lookahead {
             reference: Pose {
                 position: a.waypoint.position + chord * u,
                 orientation: nlerp(&a.waypoint.orientation, &b.waypoint.orientation, u),
             },
-            segment: Some(if u < 0.5 { a.waypoint.segment } else { b.waypoint.segment }),
-            tangent: chord / length,
+            segment: Some(if u < 0.5 {
+                a.waypoint.segment
+            } else {
+                b.waypoint.segment
+            }),
+            tangent: chord * a.inverse_length,
             stroke: a.waypoint.stroke,
             gate: at_end.then_some(b.waypoint.position),
             done: false,
@@ -168,20 +196,32 @@ impl Cursor {
     }
 }
 
-/// Arc length at the body's projection on segment `i`, and the squared distance to it.
+/// Arc length at the body's projection on segment `i` (or on waypoint `i` where no segment
+/// starts), and the squared distance to it.
 fn project<const N: usize>(path: &Path<N>, i: u32, p: &Vec3) -> Option<(f32, f32)> {
-    let a = path.node(i)?;
-    let Some(b) = path.node(i.saturating_add(1)).filter(|_| path.has_segment(i)) else {
-        return Some((a.arc, (p - a.waypoint.position).norm_squared()));
-    };
-    let chord = b.waypoint.position - a.waypoint.position;
-    let length = b.arc - a.arc;
-    let t = ((p - a.waypoint.position).dot(&chord) / (length * length)).clamp(0.0, 1.0);
-    let foot = a.waypoint.position + chord * t;
-    Some((a.arc + t * length, (p - foot).norm_squared()))
+    match path.segment(i) {
+        Some(segment) => Some(project_on(segment, p)),
+        None => path
+            .node(i)
+            .map(|a| (a.arc, (p - a.waypoint.position).norm_squared())),
+    }
 }
 
-fn transit<const N: usize>(path: &Path<N>, from: &Vec3, to: u32, p: &Vec3, lookahead: f32) -> Option<Lookahead> {
+fn project_on((a, b): (&Node, &Node), p: &Vec3) -> (f32, f32) {
+    let chord = b.waypoint.position - a.waypoint.position;
+    let k = a.inverse_length;
+    let t = ((p - a.waypoint.position).dot(&chord) * (k * k)).clamp(0.0, 1.0);
+    let foot = a.waypoint.position + chord * t;
+    (a.arc + t * (b.arc - a.arc), (p - foot).norm_squared())
+}
+
+fn transit<const N: usize>(
+    path: &Path<N>,
+    from: &Vec3,
+    to: u32,
+    p: &Vec3,
+    lookahead: f32,
+) -> Option<Lookahead> {
     let dest = path.node(to)?;
     let line = dest.waypoint.position - from;
     let length = line.norm();
@@ -192,9 +232,16 @@ fn transit<const N: usize>(path: &Path<N>, from: &Vec3, to: u32, p: &Vec3, looka
         1.0
     };
     Some(Lookahead {
-        reference: Pose { position: from + line * u, orientation: dest.waypoint.orientation },
+        reference: Pose {
+            position: from + line * u,
+            orientation: dest.waypoint.orientation,
+        },
         segment: None,
-        tangent: if length > 1e-9 { line / length } else { Vec3::zeros() },
+        tangent: if length > 1e-9 {
+            line / length
+        } else {
+            Vec3::zeros()
+        },
         stroke: dest.waypoint.stroke,
         gate: (u >= 1.0).then_some(dest.waypoint.position),
         done: false,
@@ -202,7 +249,10 @@ fn transit<const N: usize>(path: &Path<N>, from: &Vec3, to: u32, p: &Vec3, looka
 }
 
 fn pose_of(n: &Node) -> Pose {
-    Pose { position: n.waypoint.position, orientation: n.waypoint.orientation }
+    Pose {
+        position: n.waypoint.position,
+        orientation: n.waypoint.orientation,
+    }
 }
 
 fn on_node(n: &Node) -> Lookahead {
@@ -217,5 +267,12 @@ fn on_node(n: &Node) -> Lookahead {
 }
 
 fn hold_at(hold: Pose, stroke: u16) -> Lookahead {
-    Lookahead { reference: hold, segment: None, tangent: Vec3::zeros(), stroke, gate: None, done: true }
+    Lookahead {
+        reference: hold,
+        segment: None,
+        tangent: Vec3::zeros(),
+        stroke,
+        gate: None,
+        done: true,
+    }
 }

@@ -130,7 +130,13 @@ impl core::fmt::Display for RuleError {
             RuleError::NotFinite { index, kind } => {
                 write!(f, "rule {index} ({}): value is not finite", kind.name())
             }
-            RuleError::OutOfRange { index, kind, value, min, max } => write!(
+            RuleError::OutOfRange {
+                index,
+                kind,
+                value,
+                min,
+                max,
+            } => write!(
                 f,
                 "rule {index} ({}): value {value} is outside {min}..={max}",
                 kind.name()
@@ -145,10 +151,19 @@ impl Rule {
     pub fn validate(&self, index: usize) -> Result<(), RuleError> {
         let (min, max) = self.kind.range();
         if !self.value.is_finite() {
-            return Err(RuleError::NotFinite { index, kind: self.kind });
+            return Err(RuleError::NotFinite {
+                index,
+                kind: self.kind,
+            });
         }
         if self.value < min || self.value > max {
-            return Err(RuleError::OutOfRange { index, kind: self.kind, value: self.value, min, max });
+            return Err(RuleError::OutOfRange {
+                index,
+                kind: self.kind,
+                value: self.value,
+                min,
+                max,
+            });
         }
         Ok(())
     }
@@ -199,8 +214,12 @@ pub struct Effect {
 }
 
 impl Effect {
-    const NEUTRAL: Effect =
-        Effect { effort_scale: 1.0, tilt: 0.0, acted: RuleMask(0), tilt_half: (1.0, 0.0) };
+    const NEUTRAL: Effect = Effect {
+        effort_scale: 1.0,
+        tilt: 0.0,
+        acted: RuleMask(0),
+        tilt_half: (1.0, 0.0),
+    };
 
     /// Adds rule `index`. Target overrides compose in sequence (tilts add); effort overrides
     /// never compound: the largest deviation from 1 wins.
@@ -209,7 +228,10 @@ impl Effect {
             RuleKind::VelocityScale => {
                 if (rule.value - 1.0).abs() > (self.effort_scale - 1.0).abs() {
                     self.effort_scale = rule.value;
-                    self.acted = self.acted.without_kind(rules, RuleKind::VelocityScale).with(index);
+                    self.acted = self
+                        .acted
+                        .without_kind(rules, RuleKind::VelocityScale)
+                        .with(index);
                 }
             }
             RuleKind::OrientationOffset => {
@@ -247,7 +269,11 @@ impl Default for RuleSet {
 impl RuleSet {
     /// No rules: the path runs at nominal speed and orientation.
     pub const fn empty() -> Self {
-        Self { rules: Vec::new(), straight: Effect::NEUTRAL, corner: Effect::NEUTRAL }
+        Self {
+            rules: Vec::new(),
+            straight: Effect::NEUTRAL,
+            corner: Effect::NEUTRAL,
+        }
     }
 
     /// Validates every rule; the whole set is refused if any rule is invalid.
@@ -255,7 +281,9 @@ impl RuleSet {
         let mut set = Self::empty();
         for (index, rule) in rules.iter().enumerate() {
             rule.validate(index)?;
-            set.rules.push(*rule).map_err(|_| RuleError::TooMany { max: MAX_RULES })?;
+            set.rules
+                .push(*rule)
+                .map_err(|_| RuleError::TooMany { max: MAX_RULES })?;
         }
         set.straight = set.effect_on(SegmentClass::Straight);
         set.corner = set.effect_on(SegmentClass::Corner);

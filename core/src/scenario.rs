@@ -48,7 +48,12 @@ pub fn path() -> Result<Path<WAYPOINTS>, ScenarioError> {
         } else {
             SegmentClass::Straight
         };
-        Waypoint { position, orientation: down, stroke: 0, segment }
+        Waypoint {
+            position,
+            orientation: down,
+            stroke: 0,
+            segment,
+        }
     };
     Path::from_waypoints((0..WAYPOINTS).map(waypoint)).map_err(ScenarioError::Path)
 }
@@ -56,8 +61,16 @@ pub fn path() -> Result<Path<WAYPOINTS>, ScenarioError> {
 /// Velocity ×1.8 on straights, a 0.25 rad push angle on corners.
 pub fn rules() -> Result<RuleSet, ScenarioError> {
     RuleSet::new(&[
-        Rule { kind: RuleKind::VelocityScale, target: Target::Straight, value: 1.8 },
-        Rule { kind: RuleKind::OrientationOffset, target: Target::Corner, value: 0.25 },
+        Rule {
+            kind: RuleKind::VelocityScale,
+            target: Target::Straight,
+            value: 1.8,
+        },
+        Rule {
+            kind: RuleKind::OrientationOffset,
+            target: Target::Corner,
+            value: 0.25,
+        },
     ])
     .map_err(ScenarioError::Rules)
 }

@@ -1,4 +1,10 @@
 //! Path following with no rules.
+#![allow(
+    clippy::unwrap_used,
+    clippy::expect_used,
+    clippy::indexing_slicing,
+    clippy::panic
+)]
 mod common;
 use common::*;
 use knack_core::*;
@@ -15,7 +21,11 @@ fn tracks_an_l_path_within_the_stated_bound() {
     let path = l_path(arm);
     let out = run(&path, &RuleSet::empty(), ControlParams::default(), 60_000);
     let last = out.last().unwrap();
-    assert!(last.done, "never finished: ended at {:?}", last.pose.position);
+    assert!(
+        last.done,
+        "never finished: ended at {:?}",
+        last.pose.position
+    );
     assert!((last.pose.position - Vec3::new(arm, arm, 0.0)).norm() < 0.001);
     let mut worst_corner = 0.0f32;
     let mut worst_straight = 0.0f32;
@@ -28,17 +38,24 @@ fn tracks_an_l_path_within_the_stated_bound() {
     }
     eprintln!("cross-track: worst {worst_corner:.6} m, straights {worst_straight:.6} m");
     assert!(worst_corner < CORNER_BOUND, "cross-track {worst_corner} m");
-    assert!(worst_straight < STRAIGHT_BOUND, "straight cross-track {worst_straight} m");
+    assert!(
+        worst_straight < STRAIGHT_BOUND,
+        "straight cross-track {worst_straight} m"
+    );
 }
 
 #[test]
 fn nominal_speed_is_the_reference_value() {
     let (path, starts) = straight_arc_straight();
     let out = run(&path, &RuleSet::empty(), ControlParams::default(), 100_000);
-    let speed = mean(out.iter().filter(|o| {
-        let s = station(&path, &o.pose.position).0;
-        s > 0.1 && s < starts[1] - 0.05
-    }).map(|o| o.speed));
+    let speed = mean(
+        out.iter()
+            .filter(|o| {
+                let s = station(&path, &o.pose.position).0;
+                s > 0.1 && s < starts[1] - 0.05
+            })
+            .map(|o| o.speed),
+    );
     assert!((speed - 0.04).abs() < 0.0004, "speed {speed}");
 }
 
@@ -46,9 +63,16 @@ fn nominal_speed_is_the_reference_value() {
 fn rate_changes_steady_state_speed_by_less_than_one_percent() {
     let path = l_path(0.4);
     let speed_at = |rate_hz| {
-        let params = ControlParams { rate_hz, ..ControlParams::default() };
+        let params = ControlParams {
+            rate_hz,
+            ..ControlParams::default()
+        };
         let out = run(&path, &RuleSet::empty(), params, 400_000);
-        mean(out.iter().filter(|o| o.pose.position.x > 0.1 && o.pose.position.x < 0.3).map(|o| o.speed))
+        mean(
+            out.iter()
+                .filter(|o| o.pose.position.x > 0.1 && o.pose.position.x < 0.3)
+                .map(|o| o.speed),
+        )
     };
     let (slow, fast) = (speed_at(20), speed_at(1000));
     eprintln!("steady-state speed: 20 Hz {slow}, 1 kHz {fast}");
@@ -61,7 +85,13 @@ fn strokes_run_in_order_with_transits_between() {
     for (stroke, y) in [(3u16, 0.0f32), (7, 0.05), (9, 0.10)] {
         for i in 0..=40 {
             let position = Vec3::new(i as f32 * SPACING, y, 0.0);
-            path.push(Waypoint { position, orientation: down(), stroke, segment: SegmentClass::Straight }).unwrap();
+            path.push(Waypoint {
+                position,
+                orientation: down(),
+                stroke,
+                segment: SegmentClass::Straight,
+            })
+            .unwrap();
         }
     }
     assert_eq!(path.stroke_count(), 3);
@@ -74,18 +104,27 @@ fn strokes_run_in_order_with_transits_between() {
         }
     }
     assert_eq!(order, vec![3, 7, 9]);
-    let transit_ticks = out.iter().filter(|o| o.segment.is_none() && !o.done).count();
+    let transit_ticks = out
+        .iter()
+        .filter(|o| o.segment.is_none() && !o.done)
+        .count();
     assert!(transit_ticks > 1000, "transits: {transit_ticks} ticks");
     // During transits no rule acts, even with rules that would.
     let r = rules(&[(RuleKind::VelocityScale, Target::Straight, 2.0)]);
     let out = run(&path, &r, ControlParams::default(), 100_000);
-    assert!(out.iter().filter(|o| o.segment.is_none()).all(|o| o.rules_acted == RuleMask::default()));
+    assert!(out
+        .iter()
+        .filter(|o| o.segment.is_none())
+        .all(|o| o.rules_acted == RuleMask::default()));
 }
 
 #[test]
 fn an_empty_path_holds_the_start_pose() {
     let path: Path<4> = Path::new();
-    let start = Pose { position: Vec3::new(0.1, 0.2, 0.3), orientation: down() };
+    let start = Pose {
+        position: Vec3::new(0.1, 0.2, 0.3),
+        orientation: down(),
+    };
     let mut c = Controller::new(ControlParams::default(), start).unwrap();
     for _ in 0..1000 {
         let o = c.step(&path, &RuleSet::empty());
@@ -99,14 +138,23 @@ fn a_new_path_starts_with_a_transit_from_where_the_body_is() {
     let a = l_path(0.1);
     let mut b: Path<64> = Path::new();
     for i in 0..=20 {
-        b.push(Waypoint { position: Vec3::new(0.0, 0.2, i as f32 * SPACING), orientation: down(), stroke: 0, segment: SegmentClass::Corner }).unwrap();
+        b.push(Waypoint {
+            position: Vec3::new(0.0, 0.2, i as f32 * SPACING),
+            orientation: down(),
+            stroke: 0,
+            segment: SegmentClass::Corner,
+        })
+        .unwrap();
     }
     let mut c = Controller::at_start(ControlParams::default(), &a).unwrap();
     for _ in 0..2000 {
         c.step(&a, &RuleSet::empty());
     }
     let first = c.step(&b, &RuleSet::empty());
-    assert_eq!(first.segment, None, "a swapped-in path begins with a transit");
+    assert_eq!(
+        first.segment, None,
+        "a swapped-in path begins with a transit"
+    );
     let mut last = first;
     for _ in 0..100_000 {
         last = c.step(&b, &RuleSet::empty());

@@ -22,14 +22,25 @@ pub fn straight_arc_straight() -> (Path<1024>, [f32; 3]) {
             (Vec3::new(s, 0.0, 0.0), SegmentClass::Straight)
         } else if s <= l + arc_len {
             let a = (s - l) / r;
-            (Vec3::new(l + r * a.sin(), r - r * a.cos(), 0.0), SegmentClass::Corner)
+            (
+                Vec3::new(l + r * a.sin(), r - r * a.cos(), 0.0),
+                SegmentClass::Corner,
+            )
         } else {
-            (Vec3::new(l + r, r + (s - l - arc_len), 0.0), SegmentClass::Straight)
+            (
+                Vec3::new(l + r, r + (s - l - arc_len), 0.0),
+                SegmentClass::Straight,
+            )
         }
     };
     let path = Path::from_waypoints((0..=n).map(|i| {
         let (position, segment) = at(total * i as f32 / n as f32);
-        Waypoint { position, orientation: down(), stroke: 0, segment }
+        Waypoint {
+            position,
+            orientation: down(),
+            stroke: 0,
+            segment,
+        }
     }))
     .expect("valid path");
     (path, [0.0, l, l + arc_len])
@@ -44,19 +55,40 @@ pub fn l_path(arm: f32) -> Path<1024> {
         } else {
             Vec3::new(arm, (i - per_arm) as f32 * SPACING, 0.0)
         };
-        let segment = if i.abs_diff(per_arm) <= 10 { SegmentClass::Corner } else { SegmentClass::Straight };
-        Waypoint { position, orientation: down(), stroke: 0, segment }
+        let segment = if i.abs_diff(per_arm) <= 10 {
+            SegmentClass::Corner
+        } else {
+            SegmentClass::Straight
+        };
+        Waypoint {
+            position,
+            orientation: down(),
+            stroke: 0,
+            segment,
+        }
     });
     Path::from_waypoints(waypoints).expect("valid path")
 }
 
 pub fn rules(list: &[(RuleKind, Target, f32)]) -> RuleSet {
-    let rules: Vec<Rule> = list.iter().map(|&(kind, target, value)| Rule { kind, target, value }).collect();
+    let rules: Vec<Rule> = list
+        .iter()
+        .map(|&(kind, target, value)| Rule {
+            kind,
+            target,
+            value,
+        })
+        .collect();
     RuleSet::new(&rules).expect("valid rules")
 }
 
 /// Runs until done (or `max_ticks`) and returns every output.
-pub fn run<const N: usize>(path: &Path<N>, rules: &RuleSet, params: ControlParams, max_ticks: usize) -> Vec<Output> {
+pub fn run<const N: usize>(
+    path: &Path<N>,
+    rules: &RuleSet,
+    params: ControlParams,
+    max_ticks: usize,
+) -> Vec<Output> {
     let mut c = Controller::at_start(params, path).expect("valid params");
     let mut out = Vec::new();
     for _ in 0..max_ticks {
