@@ -111,10 +111,15 @@ pub(crate) struct Node {
     pub(crate) waypoint: Waypoint,
     /// Arc length from the start of this node's stroke, metres.
     pub(crate) arc: f32,
-    /// 1 / length of the segment that starts here (0 at a stroke's end), 1/m.
+    /// 1 / length of the segment that starts here, 1/m; 0 where none does (a stroke's end).
     pub(crate) inverse_length: f32,
+}
+
+impl Node {
     /// No segment starts here: this is the last waypoint of its stroke.
-    pub(crate) ends_stroke: bool,
+    pub(crate) fn ends_stroke(&self) -> bool {
+        self.inverse_length == 0.0
+    }
 }
 
 /// A planned path of at most `N` waypoints. Memory: `N` × 40 bytes plus a few words.
@@ -178,7 +183,6 @@ impl<const N: usize> Path<N> {
                 waypoint,
                 arc,
                 inverse_length: 0.0,
-                ends_stroke: true,
             })
             .map_err(|_| PathError::Full { capacity: N })?;
         if new_stroke {
@@ -189,7 +193,6 @@ impl<const N: usize> Path<N> {
             .checked_sub(2)
             .and_then(|i| self.nodes.get_mut(i))
         {
-            prev.ends_stroke = false;
             prev.inverse_length = 1.0 / (arc - prev.arc);
         }
         self.fingerprint.write_waypoint(&waypoint);
@@ -260,7 +263,7 @@ impl<const N: usize> Path<N> {
     pub(crate) fn segment(&self, index: u32) -> Option<(&Node, &Node)> {
         let i = index as usize;
         match self.nodes.get(i..i.saturating_add(2)) {
-            Some([a, b]) if !a.ends_stroke => Some((a, b)),
+            Some([a, b]) if !a.ends_stroke() => Some((a, b)),
             _ => None,
         }
     }
@@ -269,7 +272,7 @@ impl<const N: usize> Path<N> {
     pub(crate) fn has_segment(&self, index: u32) -> bool {
         self.nodes
             .get(index as usize)
-            .is_some_and(|n| !n.ends_stroke)
+            .is_some_and(|n| !n.ends_stroke())
     }
 }
 

@@ -177,7 +177,7 @@ impl Cursor {
         };
         let u = ((target_arc - a.arc) * a.inverse_length).clamp(0.0, 1.0);
         let chord = b.waypoint.position - a.waypoint.position;
-        let at_end = u >= 1.0 && b.ends_stroke;
+        let at_end = u >= 1.0 && b.ends_stroke();
         Some(Lookahead {
             reference: Pose {
                 position: a.waypoint.position + chord * u,

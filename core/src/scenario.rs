@@ -10,6 +10,7 @@ use crate::params::ControlParams;
 use crate::path::{Path, PathError, SegmentClass, Waypoint};
 use crate::rules::{Rule, RuleError, RuleKind, RuleSet, Target};
 use crate::{Controller, Output, ParamError};
+use core::fmt::{self, Write};
 
 /// Waypoints in the scenario's path.
 pub const WAYPOINTS: usize = 301;
@@ -88,4 +89,54 @@ pub fn run(mut each: impl FnMut(&Output)) -> Result<u64, ScenarioError> {
         each(&out);
     }
     Ok(digest.finish())
+}
+
+/// Ticks whose samples the report prints.
+pub const SAMPLE_TICKS: [u64; 4] = [1, 1000, 7500, TICKS];
+
+/// The lines both sides print: the digest, then a few samples with their bits.
+#[derive(Clone, Debug, Default)]
+pub struct Report {
+    samples: [Option<Output>; SAMPLE_TICKS.len()],
+}
+
+impl Report {
+    /// An empty report.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Keeps `o` if it is one of the sampled ticks.
+    pub fn observe(&mut self, o: &Output) {
+        if let Some(i) = SAMPLE_TICKS.iter().position(|&t| t == o.tick) {
+            if let Some(slot) = self.samples.get_mut(i) {
+                *slot = Some(*o);
+            }
+        }
+    }
+
+    /// Writes `digest: 0x<16 hex digits>` and one line per sample.
+    pub fn write(&self, digest: u64, w: &mut impl Write) -> fmt::Result {
+        writeln!(w, "digest: 0x{digest:016x}")?;
+        for o in self.samples.iter().flatten() {
+            let p = &o.pose.position;
+            let segment = o.segment.map_or("none", |s| s.name());
+            writeln!(
+                w,
+                "sample tick={} x={} y={} z={} speed={} segment={} rules=0b{:02b} bits={:08x}{:08x}{:08x}{:08x}",
+                o.tick,
+                p.x,
+                p.y,
+                p.z,
+                o.speed,
+                segment,
+                o.rules_acted.bits(),
+                p.x.to_bits(),
+                p.y.to_bits(),
+                p.z.to_bits(),
+                o.speed.to_bits()
+            )?;
+        }
+        Ok(())
+    }
 }
