@@ -5,9 +5,9 @@
 #![no_main]
 
 use core::fmt::Write;
+use core::mem::size_of;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
-use core::mem::size_of;
 use knack_core::{scenario, ControlParams, Controller, Path, RuleSet};
 use panic_semihosting as _;
 
@@ -55,7 +55,8 @@ const PAINTED: usize = 16 * 1024;
 fn step_stack_depth() -> Result<usize, scenario::ScenarioError> {
     let path = scenario::path()?;
     let rules = scenario::rules()?;
-    let mut c = Controller::at_start(ControlParams::default(), &path).map_err(scenario::ScenarioError::Params)?;
+    let mut c = Controller::at_start(ControlParams::default(), &path)
+        .map_err(scenario::ScenarioError::Params)?;
     let top = cortex_m::register::msp::read() as usize - 64;
     let bottom = top - PAINTED;
     for addr in (bottom..top).step_by(4) {

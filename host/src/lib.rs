@@ -1,2 +1,16 @@
 //! # knack-host
+//!
+//! The host side of knack: file formats, simulation runs through knack-core, and (as they land)
+//! workpieces, segmentation, datasets, inference and transfer.
 #![forbid(unsafe_code)]
+
+pub mod io;
+pub mod simulate;
+
+use knack_core::Path;
+
+/// Waypoints a host path holds (40 bytes each: 640 KiB).
+pub const PATH_CAPACITY: usize = 16_384;
+
+/// The path type the host works with. Keep it boxed: it is too large for a thread's stack.
+pub type HostPath = Path<PATH_CAPACITY>;

@@ -1,1 +1,104 @@
-fn main() {}
+//! `knack`: the command-line face of knack (INTERFACE.md).
+
+use anyhow::{Context, Result};
+use clap::{Parser, Subcommand};
+use knack_core::{scenario, ControlParams};
+use knack_host::io;
+use knack_host::simulate::simulate;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "knack",
+    version,
+    about = "Expert execution rules injected into planned paths"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a tagged path and rules through the controller; write the trajectory CSV.
+    Simulate {
+        /// Path CSV (x,y,z,qw,qx,qy,qz,stroke,segment).
+        #[arg(long)]
+        path: PathBuf,
+        /// Rules JSON.
+        #[arg(long)]
+        rules: PathBuf,
+        /// Control rate, Hz.
+        #[arg(long, default_value_t = 1000)]
+        rate_hz: u32,
+        /// Give up after this much simulated time, seconds.
+        #[arg(long, default_value_t = 3600.0)]
+        max_seconds: f64,
+        /// Trajectory CSV to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Run the built-in firmware scenario on the host.
+    Scenario {
+        /// Print the digest line (and samples) that the firmware prints under QEMU.
+        #[arg(long)]
+        digest: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    match run(Cli::parse()) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("knack: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate {
+            path,
+            rules,
+            rate_hz,
+            max_seconds,
+            out,
+        } => {
+            let planned = io::read_path_csv(&path)?;
+            let tagged = io::to_path(&path, &planned)?;
+            let rules = io::read_rules_json(&rules)?;
+            let params = ControlParams {
+                rate_hz,
+                ..ControlParams::default()
+            };
+            let outputs = simulate(&*tagged, &rules, params, max_seconds)?;
+            io::write_trajectory_csv(&out, &outputs, rate_hz)?;
+            let secs = outputs.len() as f64 / f64::from(rate_hz);
+            println!(
+                "{} samples, {secs:.3} s, written to {}",
+                outputs.len(),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Scenario { digest } => {
+            let mut report = scenario::Report::new();
+            let d = scenario::run(|o| report.observe(o)).map_err(|e| anyhow::anyhow!("{e:?}"))?;
+            let mut text = String::new();
+            report
+                .write(d, &mut text)
+                .context("formatting the report")?;
+            if digest {
+                print!("{text}");
+            } else {
+                println!(
+                    "scenario: {} ticks at 1 kHz; pass --digest to print its digest",
+                    scenario::TICKS
+                );
+            }
+            Ok(())
+        }
+    }
+}

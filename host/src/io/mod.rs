@@ -1,0 +1,36 @@
+//! Files knack reads and writes (INTERFACE.md). Every reader names the file, line and column of
+//! what it refuses; every writer writes a temporary file beside the target and renames it, so a
+//! failure leaves nothing half-written.
+
+mod atomic;
+mod path_csv;
+mod rules_json;
+mod trajectory_csv;
+
+pub use atomic::write_atomically;
+pub use path_csv::{read_path_csv, to_path, write_path_csv, PlannedWaypoint};
+pub use rules_json::{read_rules_json, rules_to_json};
+pub use trajectory_csv::write_trajectory_csv;
+
+use std::path::PathBuf;
+
+/// What went wrong with a file.
+#[derive(Debug, thiserror::Error)]
+pub enum IoError {
+    /// The file could not be opened, read or written.
+    #[error("{file}: {source}")]
+    Io {
+        file: PathBuf,
+        source: std::io::Error,
+    },
+    /// A value in the file is malformed or invalid.
+    #[error("{file}:{line}: {what}")]
+    Invalid {
+        file: PathBuf,
+        line: u64,
+        what: String,
+    },
+    /// The file as a whole is unusable.
+    #[error("{file}: {what}")]
+    Unusable { file: PathBuf, what: String },
+}

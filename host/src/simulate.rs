@@ -1,0 +1,32 @@
+//! Runs a path and rules through knack-core, tick by tick, until the path is done.
+
+use knack_core::{ControlParams, Controller, Output, ParamError, Path, RuleSet};
+
+/// Why a simulation stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    #[error("controller parameters: {0}")]
+    Params(#[from] ParamError),
+    #[error("the path was not finished after {0} s of simulated time")]
+    Unfinished(f64),
+}
+
+/// Every output from the path's first waypoint until it is done, within `max_seconds`.
+pub fn simulate<const N: usize>(
+    path: &Path<N>,
+    rules: &RuleSet,
+    params: ControlParams,
+    max_seconds: f64,
+) -> Result<Vec<Output>, SimulateError> {
+    let mut controller = Controller::at_start(params, path)?;
+    let max_ticks = (max_seconds * f64::from(params.rate_hz)) as u64;
+    let mut outputs = Vec::new();
+    for _ in 0..max_ticks {
+        let out = controller.step(path, rules);
+        outputs.push(out);
+        if out.done {
+            return Ok(outputs);
+        }
+    }
+    Err(SimulateError::Unfinished(max_seconds))
+}

@@ -1,0 +1,119 @@
+//! The `knack` binary on real files: good input runs, bad input is refused with the file, line
+//! and column named, and nothing is written.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn knack(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_knack"))
+        .args(args)
+        .output()
+        .expect("knack runs")
+}
+
+fn l_path_csv(dir: &Path) -> String {
+    let mut rows = vec!["x,y,z,qw,qx,qy,qz,stroke,segment".to_string()];
+    for i in 0..=100 {
+        let class = if i > 90 { "corner" } else { "straight" };
+        rows.push(format!("{},0,0,0,1,0,0,0,{class}", i as f32 * 0.002));
+    }
+    for i in 1..=100 {
+        let class = if i < 10 { "corner" } else { "straight" };
+        rows.push(format!("0.2,{},0,0,1,0,0,0,{class}", i as f32 * 0.002));
+    }
+    let file = dir.join("path.csv");
+    std::fs::write(&file, rows.join("\n") + "\n").unwrap();
+    file.to_string_lossy().into_owned()
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let file = dir.join(name);
+    std::fs::write(&file, text).unwrap();
+    file.to_string_lossy().into_owned()
+}
+
+const RULES: &str = r#"{"rules":[{"kind":"velocity_scale","target":"straight","value":2.0},
+                     {"kind":"orientation_offset","target":"corner","value":-0.3}]}"#;
+
+#[test]
+fn simulate_writes_a_trajectory_that_follows_the_rules() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = l_path_csv(dir.path());
+    let rules = write(dir.path(), "rules.json", RULES);
+    let out = dir.path().join("traj.csv");
+    let run = knack(&[
+        "simulate",
+        "--path",
+        &path,
+        "--rules",
+        &rules,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke")
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_owned).collect())
+        .collect();
+    let straight: Vec<f32> = rows
+        .iter()
+        .filter(|r| {
+            r[12] == "straight"
+                && r[1].parse::<f32>().unwrap() > 0.05
+                && r[1].parse::<f32>().unwrap() < 0.15
+        })
+        .map(|r| r[11].parse().unwrap())
+        .collect();
+    let mean = straight.iter().sum::<f32>() / straight.len() as f32;
+    assert!(
+        (mean - 0.08).abs() < 0.08 * 0.03,
+        "straight speed {mean}, expected 2 x 0.04"
+    );
+    let last = rows.last().unwrap();
+    assert!(
+        (last[1].parse::<f32>().unwrap() - 0.2).abs() < 0.001
+            && (last[2].parse::<f32>().unwrap() - 0.2).abs() < 0.001
+    );
+}
+
+#[test]
+fn bad_input_is_named_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = l_path_csv(dir.path());
+    let rules = write(dir.path(), "rules.json", RULES);
+    let out = dir.path().join("traj.csv");
+    let out = out.to_str().unwrap();
+    let cases = [
+        (path.clone(), write(dir.path(), "r1.json", r#"{"rules":[{"kind":"velocity_scale","target":"straight","value":4}]}"#), "rule 0 (velocity_scale): value 4 is outside 0.1..=3"),
+        (path.clone(), write(dir.path(), "r2.json", r#"{"rules":[{"kind":"tilt","target":"straight","value":0.1}]}"#), "r2.json:1: column"),
+        (path.clone(), write(dir.path(), "r3.json", r#"{"rules":[{"kind":"orientation_offset","target":"corner","value":0.1}"#), "r3.json:1: column"),
+        (write(dir.path(), "p1.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,0,straight\n0.1,0,nan,1,0,0,0,0,straight\n"), rules.clone(), "p1.csv:3: column 3 (z): nan is not finite"),
+        (write(dir.path(), "p2.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,0,straight\n0.1,0,0,1,0,0,0,0,bend\n"), rules.clone(), "p2.csv:3: column 9 (segment): expected straight or corner"),
+        (write(dir.path(), "p3.csv", "x,y,z,qw,qx,qy,qz\n0,0,0,1,0,0,0\n"), rules.clone(), "p3.csv:1: header must be"),
+        (write(dir.path(), "p4.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,0,straight\n0.1,0,0,2,0,0,0,0,straight\n"), rules.clone(), "p4.csv:3: columns 4-7: quaternion norm 2 is not 1"),
+        (write(dir.path(), "p5.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,1,straight\n0.1,0,0,1,0,0,0,0,straight\n"), rules.clone(), "p5.csv:3: waypoint 1: stroke id is lower"),
+    ];
+    for (p, r, expected) in cases {
+        let run = knack(&["simulate", "--path", &p, "--rules", &r, "--out", out]);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{p} {r} should fail");
+        assert!(err.contains(expected), "expected {expected:?} in {err:?}");
+        assert_eq!(err.lines().count(), 1, "one-line reason: {err}");
+        assert!(!Path::new(out).exists(), "nothing written for {expected}");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
