@@ -5,6 +5,7 @@
 #![forbid(unsafe_code)]
 
 pub mod io;
+pub mod segment;
 pub mod simulate;
 
 use knack_core::Path;

@@ -2,8 +2,9 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use knack_core::{scenario, ControlParams};
+use knack_core::{scenario, ControlParams, SegmentClass};
 use knack_host::io;
+use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -23,7 +24,7 @@ struct Cli {
 enum Command {
     /// Run a tagged path and rules through the controller; write the trajectory CSV.
     Simulate {
-        /// Path CSV (x,y,z,qw,qx,qy,qz,stroke,segment).
+        /// Path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]); segmented when `segment` is absent.
         #[arg(long)]
         path: PathBuf,
         /// Rules JSON.
@@ -38,6 +39,21 @@ enum Command {
         /// Trajectory CSV to write.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Tag every waypoint straight or corner (SVD sliding window); write the tagged path CSV.
+    Segment {
+        /// Path CSV; a `segment` column, if any, is replaced.
+        #[arg(long)]
+        path: PathBuf,
+        /// Tagged path CSV to write (standard output when absent).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Fitting window, metres of arc length.
+        #[arg(long, default_value_t = Segmenter::default().window)]
+        window: f64,
+        /// RMS distance from the window's principal line under which it is straight, metres.
+        #[arg(long, default_value_t = Segmenter::default().threshold)]
+        threshold: f64,
     },
     /// Run the built-in firmware scenario on the host.
     Scenario {
@@ -67,7 +83,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
         } => {
             let planned = io::read_path_csv(&path)?;
-            let tagged = io::to_path(&path, &planned)?;
+            let tagged = io::to_path(&path, &Segmenter::default().tag_missing(&planned))?;
             let rules = io::read_rules_json(&rules)?;
             let params = ControlParams {
                 rate_hz,
@@ -80,6 +96,34 @@ fn run(cli: Cli) -> Result<()> {
                 "{} samples, {secs:.3} s, written to {}",
                 outputs.len(),
                 out.display()
+            );
+            Ok(())
+        }
+        Command::Segment {
+            path,
+            out,
+            window,
+            threshold,
+        } => {
+            let planned = io::read_path_csv(&path)?;
+            let segmenter = Segmenter {
+                window,
+                threshold,
+                ..Segmenter::default()
+            };
+            let tagged = segmenter.tag(&planned);
+            match out {
+                Some(out) => io::write_path_csv(&out, &tagged)?,
+                None => io::write_path_rows(&mut std::io::stdout().lock(), &tagged)?,
+            }
+            let corners = tagged
+                .iter()
+                .filter(|w| w.segment == SegmentClass::Corner)
+                .count();
+            eprintln!(
+                "{} waypoints: {} straight, {corners} corner",
+                tagged.len(),
+                tagged.len() - corners
             );
             Ok(())
         }

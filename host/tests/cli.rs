@@ -117,3 +117,54 @@ fn bad_input_is_named_and_nothing_is_written() {
         .collect();
     assert!(leftovers.is_empty());
 }
+
+#[test]
+fn segment_tags_an_untagged_path_and_simulate_segments_by_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let tagged = l_path_csv(dir.path());
+    // Drop the segment column.
+    let text: String = std::fs::read_to_string(&tagged)
+        .unwrap()
+        .lines()
+        .map(|l| l.rsplit_once(',').unwrap().0.to_owned() + "\n")
+        .collect();
+    let plain = write(dir.path(), "plain.csv", &text);
+    let out = dir.path().join("tagged.csv");
+    let run = knack(&["segment", "--path", &plain, "--out", out.to_str().unwrap()]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let rows: Vec<String> = std::fs::read_to_string(&out)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(str::to_owned)
+        .collect();
+    assert_eq!(rows.len(), 201);
+    let corners: Vec<usize> = (0..rows.len())
+        .filter(|&i| rows[i].ends_with(",corner"))
+        .collect();
+    assert!(
+        !corners.is_empty() && corners.iter().all(|&i| i.abs_diff(100) <= 7),
+        "{corners:?}"
+    );
+    let rules = write(dir.path(), "rules.json", RULES);
+    let traj = dir.path().join("traj.csv");
+    let run = knack(&[
+        "simulate",
+        "--path",
+        &plain,
+        "--rules",
+        &rules,
+        "--out",
+        traj.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(std::fs::read_to_string(&traj).unwrap().contains(",corner,"));
+}

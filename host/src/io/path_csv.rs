@@ -121,23 +121,12 @@ fn parse_segment(text: &str) -> Result<SegmentClass, String> {
     }
 }
 
-/// Builds a controller path from planned waypoints whose classes are all decided.
-pub fn to_path(file: &Path, planned: &[PlannedWaypoint]) -> Result<Box<HostPath>, IoError> {
+/// Builds a controller path from tagged waypoints read from `file` (named in errors).
+pub fn to_path(file: &Path, waypoints: &[Waypoint]) -> Result<Box<HostPath>, IoError> {
     let mut path: Box<HostPath> = Box::default();
-    for (i, w) in planned.iter().enumerate() {
+    for (i, w) in waypoints.iter().enumerate() {
         let line = i as u64 + 2;
-        let segment = w.segment.ok_or_else(|| IoError::Invalid {
-            file: file.to_path_buf(),
-            line,
-            what: "no segment class: add a segment column (straight|corner)".into(),
-        })?;
-        let waypoint = Waypoint {
-            position: w.position,
-            orientation: w.orientation,
-            stroke: w.stroke,
-            segment,
-        };
-        path.push(waypoint).map_err(|e| IoError::Invalid {
+        path.push(*w).map_err(|e| IoError::Invalid {
             file: file.to_path_buf(),
             line,
             what: e.to_string(),
@@ -148,25 +137,20 @@ pub fn to_path(file: &Path, planned: &[PlannedWaypoint]) -> Result<Box<HostPath>
 
 /// Writes a tagged path CSV (with the `segment` column).
 pub fn write_path_csv(file: &Path, waypoints: &[Waypoint]) -> Result<(), IoError> {
-    write_atomically(file, |w| {
-        writeln!(w, "{},segment", COLUMNS.join(","))?;
-        for p in waypoints {
-            let q = p.orientation.quaternion();
-            let v = &p.position;
-            writeln!(
-                w,
-                "{},{},{},{},{},{},{},{},{}",
-                v.x,
-                v.y,
-                v.z,
-                q.w,
-                q.i,
-                q.j,
-                q.k,
-                p.stroke,
-                p.segment.name()
-            )?;
-        }
-        Ok(())
-    })
+    write_atomically(file, |w| write_path_rows(w, waypoints))
+}
+
+/// The tagged path CSV text, header included, into any writer.
+pub fn write_path_rows(w: &mut dyn std::io::Write, waypoints: &[Waypoint]) -> std::io::Result<()> {
+    writeln!(w, "{},segment", COLUMNS.join(","))?;
+    for p in waypoints {
+        let (v, q) = (&p.position, p.orientation.quaternion());
+        let class = p.segment.name();
+        writeln!(
+            w,
+            "{},{},{},{},{},{},{},{},{class}",
+            v.x, v.y, v.z, q.w, q.i, q.j, q.k, p.stroke
+        )?;
+    }
+    Ok(())
 }
