@@ -61,24 +61,43 @@ impl Moments {
         }
     }
 
-    /// Sum of squared distances of the points to their principal line.
-    fn residual(&self) -> f64 {
-        if self.n < 2.5 {
-            return 0.0;
-        }
+    /// Scatter matrix of the points about their mean, [xx, yy, zz, xy, xz, yz].
+    fn scatter(&self) -> [f64; 6] {
         let [sx, sy, sz] = self.sum;
-        let n = self.n;
+        let n = self.n.max(1.0);
         let [xx, yy, zz, xy, xz, yz] = self.outer;
-        let c = [
+        [
             xx - sx * sx / n,
             yy - sy * sy / n,
             zz - sz * sz / n,
             xy - sx * sy / n,
             xz - sx * sz / n,
             yz - sy * sz / n,
-        ];
-        let trace = c[0] + c[1] + c[2];
-        (trace - largest_eigenvalue(&c)).max(0.0)
+        ]
+    }
+
+    /// True when the sum of squared distances of the points to their principal line, i.e. the
+    /// scatter's trace minus its largest eigenvalue λ1, is below `bound`.
+    ///
+    /// Decided without solving for λ1: with λ0 = trace − bound, the residual is below the bound
+    /// exactly when λ1 > λ0. Whenever λ0 > trace / 2 (which exceeds the middle eigenvalue), the
+    /// monic characteristic polynomial det(λ0 I − C) is negative between the middle and the
+    /// largest root and positive beyond it, so its sign decides. Otherwise (a window whose whole
+    /// spread is within twice the bound) λ1 is computed in closed form.
+    fn within(&self, bound: f64) -> bool {
+        if self.n < 2.5 {
+            return true;
+        }
+        let c = self.scatter();
+        let [a, b, d, e, f, g] = c;
+        let trace = a + b + d;
+        let l0 = trace - bound;
+        if l0 <= trace / 2.0 {
+            return trace - largest_eigenvalue(&c) < bound;
+        }
+        let (a, b, d) = (l0 - a, l0 - b, l0 - d);
+        let det = a * (b * d - g * g) - e * (e * d + g * f) - f * (e * g + b * f);
+        det < 0.0
     }
 }
 
@@ -169,7 +188,7 @@ impl Segmenter {
             }
         })
         .into_iter()
-        .map(|m| (m.residual() / m.n.max(1.0)).sqrt() < self.threshold)
+        .map(|m| m.within(self.threshold * self.threshold * m.n))
         .collect();
         sliding(
             &arc,
@@ -295,6 +314,39 @@ mod tests {
         assert_eq!(classes.len(), 53);
         // The jump between strokes is no corner: windows never span two strokes.
         assert!(classes.iter().all(|&c| c == Straight), "{classes:?}");
+    }
+
+    #[test]
+    fn the_sign_test_decides_as_the_eigenvalue_does() {
+        let mut seed = 12345u64;
+        let mut next = move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut decided = [0, 0];
+        for case in 0..20_000 {
+            // Points near a line with a random amount of scatter around it.
+            let spread = 10f64.powf(-7.0 + 4.0 * (next() + 0.5));
+            let dir = [next(), next(), next()];
+            let mut m = Moments::default();
+            for i in 0..15 {
+                let t = i as f64 * 0.002;
+                let p = [
+                    dir[0] * t + spread * next(),
+                    dir[1] * t + spread * next(),
+                    dir[2] * t + spread * next(),
+                ];
+                m.add(&p, 1.0);
+            }
+            let bound = 15.0 * 8.2e-6f64.powi(2);
+            let c = m.scatter();
+            let exact = c[0] + c[1] + c[2] - largest_eigenvalue(&c) < bound;
+            assert_eq!(m.within(bound), exact, "case {case}: spread {spread}");
+            decided[usize::from(exact)] += 1;
+        }
+        assert!(decided[0] > 1000 && decided[1] > 1000, "{decided:?}");
     }
 
     #[test]
