@@ -4,9 +4,12 @@
 //! workpieces, segmentation, datasets, inference and transfer.
 #![forbid(unsafe_code)]
 
+pub mod cloud;
 pub mod io;
+pub mod mesh;
 pub mod segment;
 pub mod simulate;
+pub mod workpiece;
 
 use knack_core::Path;
 

@@ -4,8 +4,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use knack_core::{scenario, ControlParams, SegmentClass};
 use knack_host::io;
+use knack_host::mesh;
 use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
+use knack_host::workpiece::{workpiece, Family};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -39,6 +41,18 @@ enum Command {
         /// Trajectory CSV to write.
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Draw a workpiece of a family: write DIR/part.obj and DIR/path.csv.
+    Workpiece {
+        #[arg(long, value_enum)]
+        family: Family,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        #[arg(long)]
+        out: PathBuf,
+        /// Add the generator's ground-truth `segment` column to path.csv.
+        #[arg(long)]
+        with_truth: bool,
     },
     /// Tag every waypoint straight or corner (SVD sliding window); write the tagged path CSV.
     Segment {
@@ -95,6 +109,35 @@ fn run(cli: Cli) -> Result<()> {
             println!(
                 "{} samples, {secs:.3} s, written to {}",
                 outputs.len(),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Workpiece {
+            family,
+            seed,
+            out,
+            with_truth,
+        } => {
+            let part = workpiece(family, seed);
+            std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+            mesh::write_obj(&out.join("part.obj"), &part.mesh)?;
+            let path = part.path();
+            if with_truth {
+                io::write_path_csv(
+                    &out.join("path.csv"),
+                    &Segmenter::default().tag_missing(&path),
+                )?;
+            } else {
+                io::write_planned_csv(&out.join("path.csv"), &path)?;
+            }
+            println!(
+                "{} {}: {} triangles, {} strokes, {} waypoints -> {}",
+                family.name(),
+                seed,
+                part.mesh.triangles.len(),
+                part.strokes.len(),
+                path.len(),
                 out.display()
             );
             Ok(())

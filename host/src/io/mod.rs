@@ -8,7 +8,9 @@ mod rules_json;
 mod trajectory_csv;
 
 pub use atomic::write_atomically;
-pub use path_csv::{read_path_csv, to_path, write_path_csv, write_path_rows, PlannedWaypoint};
+pub use path_csv::{
+    read_path_csv, to_path, write_path_csv, write_path_rows, write_planned_csv, PlannedWaypoint,
+};
 pub use rules_json::{read_rules_json, rules_to_json};
 pub use trajectory_csv::write_trajectory_csv;
 

@@ -154,3 +154,19 @@ pub fn write_path_rows(w: &mut dyn std::io::Write, waypoints: &[Waypoint]) -> st
     }
     Ok(())
 }
+
+/// Writes an untagged path CSV (no `segment` column): a plan as a geometric planner gives it.
+pub fn write_planned_csv(file: &Path, waypoints: &[PlannedWaypoint]) -> Result<(), IoError> {
+    write_atomically(file, |w| {
+        writeln!(w, "{}", COLUMNS.join(","))?;
+        for p in waypoints {
+            let (v, q) = (&p.position, p.orientation.quaternion());
+            writeln!(
+                w,
+                "{},{},{},{},{},{},{},{}",
+                v.x, v.y, v.z, q.w, q.i, q.j, q.k, p.stroke
+            )?;
+        }
+        Ok(())
+    })
+}
