@@ -5,6 +5,8 @@
 #![forbid(unsafe_code)]
 
 pub mod cloud;
+pub mod dataset;
+pub mod features;
 pub mod io;
 pub mod mesh;
 pub mod segment;

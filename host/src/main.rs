@@ -4,10 +4,10 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use knack_core::{scenario, ControlParams, SegmentClass};
 use knack_host::io;
-use knack_host::mesh;
 use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
 use knack_host::workpiece::{workpiece, Family};
+use knack_host::{dataset, mesh};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -39,6 +39,21 @@ enum Command {
         #[arg(long, default_value_t = 3600.0)]
         max_seconds: f64,
         /// Trajectory CSV to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Generate a dataset: DIR/{train,val,test}.npz and DIR/manifest.json.
+    Generate {
+        #[arg(long, value_enum)]
+        family: Family,
+        /// Demonstrations in all.
+        #[arg(long)]
+        count: usize,
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Demonstrations (rule draws) per workpiece; splits are by workpiece.
+        #[arg(long, default_value_t = 10)]
+        demos_per_object: usize,
         #[arg(long)]
         out: PathBuf,
     },
@@ -109,6 +124,42 @@ fn run(cli: Cli) -> Result<()> {
             println!(
                 "{} samples, {secs:.3} s, written to {}",
                 outputs.len(),
+                out.display()
+            );
+            Ok(())
+        }
+        Command::Generate {
+            family,
+            count,
+            seed,
+            demos_per_object,
+            out,
+        } => {
+            anyhow::ensure!(
+                count > 0 && demos_per_object > 0,
+                "--count and --demos-per-object must be positive"
+            );
+            let spec = dataset::Spec {
+                family,
+                count,
+                seed,
+                demos_per_object,
+            };
+            let style = indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:40}] {pos}/{len} demonstrations ({eta} left)",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+            let bar = indicatif::ProgressBar::new(count as u64).with_style(style);
+            let started = std::time::Instant::now();
+            let summary = dataset::generate(&spec, &out, &bar)?;
+            println!(
+                "{count} demonstrations ({} / {} / {}) of {} objects in {:.1} s, longest {} steps -> {}",
+                summary.samples[0],
+                summary.samples[1],
+                summary.samples[2],
+                summary.objects.iter().sum::<usize>(),
+                started.elapsed().as_secs_f64(),
+                summary.longest,
                 out.display()
             );
             Ok(())

@@ -1,0 +1,106 @@
+//! Trajectory features, the single definition shared by dataset generation and inference.
+//!
+//! A demonstration is resampled by distance travelled: a sample every [`SAMPLE_SPACING`] metres
+//! of tool motion (plus the first and the last), so that slow and fast executions of one path
+//! give sequences of the same length and the time step itself carries the speed. Features are
+//! forward differences between consecutive samples, 10 per step:
+//! `[dt, vx, vy, vz, R00, R10, R20, R01, R11, R21]` — seconds, m/s, and the first two columns of
+//! the rotation matrix at the step's start (Zhou et al.'s 6D representation).
+
+use knack_core::{Quat, Vec3};
+
+/// Distance travelled between two resampled points, metres.
+pub const SAMPLE_SPACING: f32 = 0.004;
+/// Width of a feature vector.
+pub const FEATURES: usize = 10;
+
+/// One trajectory sample: time, position, orientation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub t: f64,
+    pub position: Vec3,
+    pub orientation: Quat,
+}
+
+/// Keeps a sample each time the tool has moved [`SAMPLE_SPACING`] since the last kept one.
+#[derive(Clone, Debug, Default)]
+pub struct Resampler {
+    kept: Vec<Sample>,
+    last: Option<Sample>,
+}
+
+impl Resampler {
+    pub fn push(&mut self, s: Sample) {
+        match self.kept.last() {
+            None => self.kept.push(s),
+            Some(k) if (s.position - k.position).norm() >= SAMPLE_SPACING => self.kept.push(s),
+            _ => {}
+        }
+        self.last = Some(s);
+    }
+
+    /// The kept samples, ending with the very last one pushed.
+    pub fn finish(mut self) -> Vec<Sample> {
+        if let (Some(last), Some(k)) = (self.last, self.kept.last()) {
+            if last.t > k.t {
+                self.kept.push(last);
+            }
+        }
+        self.kept
+    }
+}
+
+/// Resamples any trajectory (a simulation's every tick, or a trajectory CSV's rows).
+pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
+    let mut r = Resampler::default();
+    samples.into_iter().for_each(|s| r.push(s));
+    r.finish()
+}
+
+/// The features of a resampled trajectory: one row per consecutive pair.
+pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
+    samples
+        .windows(2)
+        .map(|w| {
+            let (a, b) = (&w[0], &w[1]);
+            let dt = (b.t - a.t) as f32;
+            let v = (b.position - a.position) / dt;
+            let r = a.orientation.to_rotation_matrix();
+            let m = r.matrix();
+            [
+                dt,
+                v.x,
+                v.y,
+                v.z,
+                m[(0, 0)],
+                m[(1, 0)],
+                m[(2, 0)],
+                m[(0, 1)],
+                m[(1, 1)],
+                m[(2, 1)],
+            ]
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resampling_keeps_a_sample_per_spacing_and_features_carry_speed() {
+        let samples = (0..=1000).map(|i| Sample {
+            t: i as f64 * 0.001,
+            position: Vec3::new(i as f32 * 0.00004, 0.0, 0.0),
+            orientation: Quat::identity(),
+        });
+        let kept = resample(samples);
+        assert_eq!(kept.len(), 11, "0.04 m at 4 mm, plus the start");
+        let f = features(&kept);
+        assert_eq!(f.len(), 10);
+        for row in &f {
+            assert!((row[1] - 0.04).abs() < 1e-3, "{row:?}");
+            assert_eq!(&row[4..], &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+        }
+    }
+}
