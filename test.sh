@@ -10,13 +10,24 @@ step "toolchain"
 rustup target add thumbv7em-none-eabihf >/dev/null
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
 
-if ! command -v qemu-system-arm >/dev/null; then
-  step "installing qemu-system-arm (Debian)"
+# Debian packages: QEMU for the firmware test, DejaVu Sans for plot text.
+missing=()
+command -v qemu-system-arm >/dev/null || missing+=(qemu-system-arm)
+[ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || missing+=(fonts-dejavu-core)
+if [ ${#missing[@]} -gt 0 ]; then
+  step "installing ${missing[*]} (Debian)"
   sudo_=""; [ "$(id -u)" -eq 0 ] || sudo_="sudo"
   $sudo_ apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq qemu-system-arm >/dev/null
+  DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 qemu-system-arm --version | head -1
+
+step "python environment (train/.venv, pinned in train/pyproject.toml)"
+if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime" 2>/dev/null; then
+  python3 -m venv train/.venv
+  train/.venv/bin/pip install -q --upgrade pip
+  train/.venv/bin/pip install -q -e train
+fi
 
 step "format"
 cargo fmt --all -- --check
@@ -33,3 +44,14 @@ cargo clippy -p knack-core --target thumbv7em-none-eabihf --all-features --locke
 
 step "tests"
 cargo test --workspace --locked
+
+step "trainer smoke: a few dozen samples, two epochs, ONNX export, run by tract through knack eval"
+smoke=$(mktemp -d)
+trap 'rm -rf "$smoke"' EXIT
+cargo build --release --locked -p knack-host
+knack=target/release/knack
+$knack generate --family lshape --count 48 --demos-per-object 4 --seed 5 --out "$smoke/data"
+train/.venv/bin/python -m knack_train.train --data "$smoke/data" --out "$smoke/model/smoke" --epochs 2 --threads 2
+$knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test > "$smoke/rust.json"
+train/.venv/bin/python -m knack_train.compare "$smoke/model/smoke.metrics.json" "$smoke/rust.json"
+echo "smoke: 1 passed, 0 failed"

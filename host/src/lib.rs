@@ -7,10 +7,14 @@
 pub mod cloud;
 pub mod dataset;
 pub mod features;
+pub mod infer;
 pub mod io;
 pub mod mesh;
+pub mod metrics;
+pub mod plot;
 pub mod segment;
 pub mod simulate;
+pub mod transfer;
 pub mod workpiece;
 
 use knack_core::Path;

@@ -2,12 +2,16 @@
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
-use knack_core::{scenario, ControlParams, SegmentClass};
+use knack_core::{scenario, ControlParams, RuleSet, SegmentClass};
+use knack_host::infer::RuleModel;
 use knack_host::io;
 use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
 use knack_host::workpiece::{workpiece, Family};
-use knack_host::{dataset, mesh};
+use knack_host::{dataset, features, mesh, metrics, transfer};
+
+/// Seed of the point cloud sampled from a CAD mesh at inference.
+const CLOUD_SEED: u64 = 0;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -41,6 +45,57 @@ enum Command {
         /// Trajectory CSV to write.
         #[arg(long)]
         out: PathBuf,
+        /// PNG of speed and tilt along the path, corners shaded.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Infer the rules of a demonstration (trajectory CSV) on its workpiece (mesh); rules JSON
+    /// with confidences on standard output.
+    Infer {
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long)]
+        traj: PathBuf,
+        #[arg(long)]
+        cad: PathBuf,
+    },
+    /// Infer rules from a demonstration on one workpiece and inject them into a new path.
+    Transfer {
+        #[arg(long)]
+        model: PathBuf,
+        /// Demonstration trajectory CSV.
+        #[arg(long)]
+        demo: PathBuf,
+        /// The demonstration's workpiece mesh.
+        #[arg(long)]
+        demo_cad: PathBuf,
+        /// The new path CSV (segmented when it has no segment column).
+        #[arg(long)]
+        path: PathBuf,
+        /// The new workpiece's mesh.
+        #[arg(long)]
+        cad: PathBuf,
+        /// Refined trajectory CSV to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Also run the new path with these (true) rules and report the transfer fidelity.
+        #[arg(long)]
+        true_rules: Option<PathBuf>,
+        /// PNG comparing nominal and refined speed and tilt along the new path.
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+    /// Evaluate a model on a dataset split; metrics JSON on standard output.
+    Eval {
+        #[arg(long)]
+        model: PathBuf,
+        #[arg(long)]
+        data: PathBuf,
+        #[arg(long, default_value = "test")]
+        split: String,
+        /// PNG of predicted against actual rule values per target class (the paper's Fig. 2).
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Generate a dataset: DIR/{train,val,test}.npz and DIR/manifest.json.
     Generate {
@@ -83,6 +138,9 @@ enum Command {
         /// RMS distance from the window's principal line under which it is straight, metres.
         #[arg(long, default_value_t = Segmenter::default().threshold)]
         threshold: f64,
+        /// PNG of the path from above, coloured by segment class.
+        #[arg(long)]
+        plot: Option<PathBuf>,
     },
     /// Run the built-in firmware scenario on the host.
     Scenario {
@@ -110,6 +168,7 @@ fn run(cli: Cli) -> Result<()> {
             rate_hz,
             max_seconds,
             out,
+            plot,
         } => {
             let planned = io::read_path_csv(&path)?;
             let tagged = io::to_path(&path, &Segmenter::default().tag_missing(&planned))?;
@@ -120,12 +179,119 @@ fn run(cli: Cli) -> Result<()> {
             };
             let outputs = simulate(&*tagged, &rules, params, max_seconds)?;
             io::write_trajectory_csv(&out, &outputs, rate_hz)?;
+            if let Some(plot) = plot {
+                let nominal = simulate(&*tagged, &RuleSet::empty(), params, max_seconds)?;
+                let title = format!("{}: with rules (black) and nominal (blue)", path.display());
+                knack_host::plot::speed_and_tilt(
+                    &plot,
+                    &title,
+                    &[("with rules", &outputs), ("nominal", &nominal)],
+                )?;
+            }
             let secs = outputs.len() as f64 / f64::from(rate_hz);
             println!(
                 "{} samples, {secs:.3} s, written to {}",
                 outputs.len(),
                 out.display()
             );
+            Ok(())
+        }
+        Command::Infer { model, traj, cad } => {
+            let model = RuleModel::load(&model)?;
+            let features = features::features(&features::resample(io::read_trajectory_csv(&traj)?));
+            let cloud = model
+                .cloud_spec()
+                .cloud(&mesh::read_mesh(&cad)?, CLOUD_SEED);
+            let inferred = model.infer(&features, &cloud)?;
+            println!(
+                "{}",
+                io::rules_to_json(&inferred.rules, Some(&inferred.confidence))
+            );
+            Ok(())
+        }
+        Command::Transfer {
+            model,
+            demo,
+            demo_cad,
+            path,
+            cad,
+            out,
+            true_rules,
+            plot,
+        } => {
+            let model = RuleModel::load(&model)?;
+            let demo = io::read_trajectory_csv(&demo)?;
+            let demo_cad = mesh::read_mesh(&demo_cad)?;
+            mesh::read_mesh(&cad)?;
+            let planned = io::read_path_csv(&path)?;
+            let tagged = io::to_path(&path, &Segmenter::default().tag_missing(&planned))?;
+            let (inferred, refined) =
+                transfer::transfer(&model, &demo, &demo_cad, &*tagged, CLOUD_SEED)?;
+            io::write_trajectory_csv(&out, &refined, ControlParams::default().rate_hz)?;
+            if let Some(plot) = &plot {
+                let nominal = simulate(
+                    &*tagged,
+                    &RuleSet::empty(),
+                    ControlParams::default(),
+                    20_000.0,
+                )?;
+                let title = format!("{}: refined (black) and nominal (blue)", path.display());
+                knack_host::plot::speed_and_tilt(
+                    plot,
+                    &title,
+                    &[("refined", &refined), ("nominal", &nominal)],
+                )?;
+            }
+            eprintln!(
+                "inferred: {}",
+                io::rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
+            );
+            if let Some(true_rules) = true_rules {
+                let truth = simulate(
+                    &*tagged,
+                    &io::read_rules_json(&true_rules)?,
+                    ControlParams::default(),
+                    20_000.0,
+                )?;
+                let (speed, tilt) =
+                    transfer::fidelity(&transfer::profile(&refined), &transfer::profile(&truth));
+                let nominal = ControlParams::default().nominal_speed();
+                println!(
+                    "{{\"speed_rmse\": {speed}, \"speed_rmse_of_nominal\": {}, \"tilt_rmse\": {tilt}}}",
+                    speed / nominal
+                );
+            }
+            Ok(())
+        }
+        Command::Eval {
+            model,
+            data,
+            split,
+            plot,
+        } => {
+            let model = RuleModel::load(&model)?;
+            let data = dataset::read_split(&data, &split)?;
+            anyhow::ensure!(!data.is_empty(), "split {split} has no samples");
+            let bar = indicatif::ProgressBar::new(data.len() as u64);
+            let mut classes = Vec::with_capacity(data.len());
+            let mut values = Vec::with_capacity(data.len());
+            for i in 0..data.len() {
+                let inferred = model.infer(&data.features_of(i), &data.clouds[data.object[i]])?;
+                classes.push(inferred.class_index);
+                values.push(inferred.raw_values);
+                bar.inc(1);
+            }
+            bar.finish_and_clear();
+            let m = metrics::metrics(&data.classes, &data.values, &classes, &values);
+            if let Some(plot) = plot {
+                let points: Vec<(usize, usize, f32, f32)> = (0..data.len())
+                    .flat_map(|i| (0..2).map(move |k| (i, k)))
+                    .filter(|&(i, k)| data.classes[i][k] != 2)
+                    .map(|(i, k)| (k, data.classes[i][k], data.values[i][k], values[i][k]))
+                    .collect();
+                knack_host::plot::prediction_scatter(&plot, &points)?;
+            }
+            println!("{}", serde_json::to_string_pretty(&m)?);
             Ok(())
         }
         Command::Generate {
@@ -198,6 +364,7 @@ fn run(cli: Cli) -> Result<()> {
             out,
             window,
             threshold,
+            plot,
         } => {
             let planned = io::read_path_csv(&path)?;
             let segmenter = Segmenter {
@@ -209,6 +376,9 @@ fn run(cli: Cli) -> Result<()> {
             match out {
                 Some(out) => io::write_path_csv(&out, &tagged)?,
                 None => io::write_path_rows(&mut std::io::stdout().lock(), &tagged)?,
+            }
+            if let Some(plot) = plot {
+                knack_host::plot::segments(&plot, &tagged)?;
             }
             let corners = tagged
                 .iter()

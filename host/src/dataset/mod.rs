@@ -5,8 +5,11 @@
 //! Each object's work depends only on (seed, object index), and objects are processed in
 //! parallel but collected in order, so the files are byte-identical for any thread count.
 
+mod read;
 mod rules;
 mod write;
+
+pub use read::{read_split, SplitData};
 
 pub use rules::{class_index, draw_rules};
 

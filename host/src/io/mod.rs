@@ -6,6 +6,7 @@ mod atomic;
 mod path_csv;
 mod rules_json;
 mod trajectory_csv;
+mod trajectory_read;
 
 pub use atomic::write_atomically;
 pub use path_csv::{
@@ -13,6 +14,7 @@ pub use path_csv::{
 };
 pub use rules_json::{read_rules_json, rules_to_json};
 pub use trajectory_csv::write_trajectory_csv;
+pub use trajectory_read::read_trajectory_csv;
 
 use std::path::PathBuf;
 

@@ -1,0 +1,77 @@
+//! Transfer fidelity: rules drawn at random (as in the datasets) are demonstrated on a source
+//! workpiece, inferred by the source family's model, injected into a target workpiece's
+//! segmented path; the refined run is compared with the target run under the true rules.
+//!
+//! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS`
+//! prints, per (source, target) pair, the median and 90th percentile of speed RMSE (as a
+//! fraction of nominal speed) and tilt RMSE (rad), and the share of trials within the targets
+//! (5 % of nominal, 0.02 rad).
+
+use knack_core::{ControlParams, RuleSet};
+use knack_host::dataset::{demonstrate, draw_rules};
+use knack_host::infer::RuleModel;
+use knack_host::io::to_path;
+use knack_host::segment::Segmenter;
+use knack_host::simulate::simulate;
+use knack_host::transfer::{fidelity, profile, transfer};
+use knack_host::workpiece::{workpiece, Family};
+use rand::SeedableRng;
+use std::path::{Path, PathBuf};
+
+fn quantile(v: &mut [f32], q: f64) -> f32 {
+    v.sort_by(f32::total_cmp);
+    v[((v.len() - 1) as f64 * q).round() as usize]
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().collect();
+    let models = PathBuf::from(args.get(1).map_or("models", |s| s.as_str()));
+    let trials: usize = args.get(2).map_or(Ok(20), |s| s.parse())?;
+    let pairs = [
+        (Family::Lshape, Family::Window),
+        (Family::Window, Family::Lshape),
+        (Family::Lshape, Family::Ushape),
+        (Family::Lshape, Family::Tshape),
+        (Family::Window, Family::Ushape),
+        (Family::Window, Family::Tshape),
+    ];
+    let nominal = ControlParams::default().nominal_speed();
+    println!("| source -> target | trials | speed RMSE / nominal (median, p90) | tilt RMSE rad (median, p90) | within both targets |");
+    println!("| --- | --- | --- | --- | --- |");
+    for (source, target) in pairs {
+        let model = RuleModel::load(&models.join(format!("{}.onnx", source.name())))?;
+        let (mut speeds, mut tilts, mut ok) = (Vec::new(), Vec::new(), 0);
+        for trial in 0..trials {
+            let seed = 1_000_000 + trial as u64;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let truth = RuleSet::new(&draw_rules(&mut rng))?;
+            let demo_part = workpiece(source, seed);
+            let demo_path = to_path(
+                Path::new("<demo>"),
+                &Segmenter::default().tag(&demo_part.path()),
+            )?;
+            let demo = demonstrate(&*demo_path, &truth)?;
+            let new_part = workpiece(target, seed + 7);
+            let new_path = to_path(
+                Path::new("<new>"),
+                &Segmenter::default().tag(&new_part.path()),
+            )?;
+            let (_, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path, 0)?;
+            let reference = simulate(&*new_path, &truth, ControlParams::default(), 20_000.0)?;
+            let (s, t) = fidelity(&profile(&refined), &profile(&reference));
+            ok += usize::from(s / nominal <= 0.05 && t <= 0.02);
+            speeds.push(s / nominal);
+            tilts.push(t);
+        }
+        println!(
+            "| {} -> {} | {trials} | {:.4}, {:.4} | {:.4}, {:.4} | {ok}/{trials} |",
+            source.name(),
+            target.name(),
+            quantile(&mut speeds, 0.5),
+            quantile(&mut speeds, 0.9),
+            quantile(&mut tilts, 0.5),
+            quantile(&mut tilts, 0.9)
+        );
+    }
+    Ok(())
+}

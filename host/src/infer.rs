@@ -1,0 +1,252 @@
+//! Rule inference: the trainer's ONNX model, loaded once by tract into an optimised plan.
+//!
+//! The model's metadata says which features and point clouds it was trained on; loading checks
+//! it against this build (format, feature names, sample spacing, cloud sampling) and checks the
+//! graph's inputs and outputs, so a wrong or stale model fails at load with a reason rather
+//! than giving silent nonsense. Features and clouds come from the same Rust code that produced
+//! the training data.
+
+use crate::cloud::{Cloud, CloudSpec};
+use crate::features::{FEATURES, SAMPLE_SPACING};
+use knack_core::{Rule, RuleKind, Target};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use tract_onnx::prelude::*;
+
+/// The model format this build reads (written by `train/knack_train/export.py`).
+pub const FORMAT: &str = "knack-rules/1";
+const INPUTS: [&str; 7] = [
+    "features",
+    "mask",
+    "points",
+    "sa1_centroids",
+    "sa1_groups",
+    "sa2_centroids",
+    "sa2_groups",
+];
+const OUTPUTS: [&str; 3] = ["velocity_logits", "orientation_logits", "values"];
+const FEATURE_NAMES: &str = "dt,vx,vy,vz,r00,r10,r20,r01,r11,r21";
+const TARGETS: [Target; 3] = [Target::Straight, Target::Corner, Target::None];
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{file}: not a readable ONNX model: {what}")]
+    Unreadable { file: PathBuf, what: String },
+    #[error("{file}: incompatible model: {what}")]
+    Incompatible { file: PathBuf, what: String },
+    #[error("inference failed: {0}")]
+    Run(String),
+    #[error("the demonstration has {0} feature rows; at least 2 are needed")]
+    TooShort(usize),
+}
+
+type Plan = std::sync::Arc<TypedRunnableModel>;
+
+/// A loaded rule-inference model.
+pub struct RuleModel {
+    plan: Plan,
+    cloud: CloudSpec,
+    family: String,
+}
+
+/// Inferred rules (velocity, then orientation), with the probability of each chosen class.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inference {
+    pub rules: [Rule; 2],
+    pub confidence: [f32; 2],
+    pub class_index: [usize; 2],
+    /// The regression values as the model gave them, before a `none` class neutralises them.
+    pub raw_values: [f32; 2],
+}
+
+impl RuleModel {
+    /// Loads, checks and optimises the model.
+    pub fn load(file: &Path) -> Result<Self, ModelError> {
+        let unreadable = |what: String| ModelError::Unreadable {
+            file: file.to_path_buf(),
+            what,
+        };
+        let incompatible = |what: String| ModelError::Incompatible {
+            file: file.to_path_buf(),
+            what,
+        };
+        let onnx = tract_onnx::onnx();
+        let proto = onnx
+            .proto_model_for_path(file)
+            .map_err(|e| unreadable(format!("{e:#}")))?;
+        let meta: HashMap<String, String> = proto
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.clone(), p.value.clone()))
+            .collect();
+        let get = |k: &str| {
+            meta.get(k)
+                .cloned()
+                .ok_or_else(|| incompatible(format!("metadata `{k}` is missing")))
+        };
+        if get("format")? != FORMAT {
+            return Err(incompatible(format!(
+                "format {:?}, this build reads {FORMAT:?}",
+                get("format")?
+            )));
+        }
+        if get("features")? != FEATURE_NAMES {
+            return Err(incompatible(format!(
+                "features {:?}, expected {FEATURE_NAMES:?}",
+                get("features")?
+            )));
+        }
+        let spacing: f32 = get("sample_spacing_m")?
+            .parse()
+            .map_err(|_| incompatible("bad sample_spacing_m".into()))?;
+        if (spacing - SAMPLE_SPACING).abs() > 1e-9 {
+            return Err(incompatible(format!(
+                "trained at sample spacing {spacing} m, this build uses {SAMPLE_SPACING} m"
+            )));
+        }
+        let cloud: CloudSpec = serde_json::from_str(&get("cloud")?)
+            .map_err(|e| incompatible(format!("metadata `cloud`: {e}")))?;
+        let model = onnx
+            .model_for_proto_model(&proto)
+            .map_err(|e| unreadable(format!("{e:#}")))?;
+        let names: Vec<String> = model
+            .input_outlets()
+            .map_err(|e| unreadable(e.to_string()))?
+            .iter()
+            .map(|o| model.node(o.node).name.clone())
+            .collect();
+        if names != INPUTS {
+            return Err(incompatible(format!(
+                "inputs {names:?}, expected {INPUTS:?}"
+            )));
+        }
+        let outputs: Vec<String> = model
+            .output_outlets()
+            .map_err(|e| unreadable(e.to_string()))?
+            .iter()
+            .map(|o| model.node(o.node).name.clone())
+            .collect();
+        if outputs.len() != OUTPUTS.len() {
+            return Err(incompatible(format!(
+                "{} outputs, expected {OUTPUTS:?}",
+                outputs.len()
+            )));
+        }
+        let steps = model.symbols.sym("steps");
+        let [l1, l2] = cloud.levels;
+        let facts: [InferenceFact; 7] = [
+            f32::fact([1.to_dim(), steps.to_dim(), FEATURES.to_dim()]).into(),
+            f32::fact([1.to_dim(), steps.to_dim()]).into(),
+            f32::fact([1, cloud.points, 3]).into(),
+            i64::fact([1, l1.centroids]).into(),
+            i64::fact([1, l1.centroids, l1.samples]).into(),
+            i64::fact([1, l2.centroids]).into(),
+            i64::fact([1, l2.centroids, l2.samples]).into(),
+        ];
+        let mut model = model;
+        for (i, fact) in facts.into_iter().enumerate() {
+            model = model
+                .with_input_fact(i, fact)
+                .map_err(|e| incompatible(format!("input {}: {e:#}", INPUTS[i])))?;
+        }
+        let plan = model
+            .into_optimized()
+            .and_then(|m| m.into_runnable())
+            .map_err(|e| incompatible(format!("cannot plan the graph: {e:#}")))?;
+        Ok(Self {
+            plan,
+            cloud,
+            family: get("family")?,
+        })
+    }
+
+    /// The cloud sampling the model was trained with.
+    pub fn cloud_spec(&self) -> &CloudSpec {
+        &self.cloud
+    }
+
+    /// The family the model was trained on.
+    pub fn family(&self) -> &str {
+        &self.family
+    }
+
+    /// Rules from one demonstration's features and its workpiece's cloud.
+    pub fn infer(
+        &self,
+        features: &[[f32; FEATURES]],
+        cloud: &Cloud,
+    ) -> Result<Inference, ModelError> {
+        if features.len() < 2 {
+            return Err(ModelError::TooShort(features.len()));
+        }
+        let run = |e: TractError| ModelError::Run(format!("{e:#}"));
+        let t = features.len();
+        let flat: Vec<f32> = features.iter().flatten().copied().collect();
+        let points: Vec<f32> = cloud.points.iter().flatten().copied().collect();
+        let ints = |v: &[u32]| v.iter().map(|&i| i64::from(i)).collect::<Vec<i64>>();
+        let [l1, l2] = self.cloud.levels;
+        let inputs: TVec<TValue> = tvec![
+            tensor_from(&[1, t, FEATURES], flat)?.into(),
+            tensor_from(&[1, t], vec![1.0f32; t])?.into(),
+            tensor_from(&[1, self.cloud.points, 3], points)?.into(),
+            tensor_from(&[1, l1.centroids], ints(&cloud.centroids[0]))?.into(),
+            tensor_from(&[1, l1.centroids, l1.samples], ints(&cloud.groups[0]))?.into(),
+            tensor_from(&[1, l2.centroids], ints(&cloud.centroids[1]))?.into(),
+            tensor_from(&[1, l2.centroids, l2.samples], ints(&cloud.groups[1]))?.into(),
+        ];
+        let out = self.plan.run(inputs).map_err(run)?;
+        let view = |i: usize| -> Result<Vec<f32>, ModelError> {
+            let t = out
+                .get(i)
+                .ok_or_else(|| ModelError::Run(format!("output {} missing", OUTPUTS[i])))?;
+            Ok(t.to_plain_array_view::<f32>()
+                .map_err(run)?
+                .iter()
+                .copied()
+                .collect())
+        };
+        let (v, o, values) = (view(0)?, view(1)?, view(2)?);
+        let pick = |logits: &[f32]| {
+            let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
+            let sum: f32 = exp.iter().sum();
+            let best = (0..exp.len()).fold(0, |b, i| if exp[i] > exp[b] { i } else { b });
+            (best, exp[best] / sum)
+        };
+        let (vc, vp) = pick(&v);
+        let (oc, op) = pick(&o);
+        let raw = [
+            values.first().copied().unwrap_or(1.0),
+            values.get(1).copied().unwrap_or(0.0),
+        ];
+        let rule = |kind: RuleKind, class: usize, value: f32| {
+            let target = TARGETS.get(class).copied().unwrap_or(Target::None);
+            let (lo, hi) = kind.range();
+            let value = if target == Target::None {
+                kind.neutral()
+            } else {
+                value.clamp(lo, hi)
+            };
+            Rule {
+                kind,
+                target,
+                value,
+            }
+        };
+        Ok(Inference {
+            rules: [
+                rule(RuleKind::VelocityScale, vc, raw[0]),
+                rule(RuleKind::OrientationOffset, oc, raw[1]),
+            ],
+            confidence: [vp, op],
+            class_index: [vc, oc],
+            raw_values: raw,
+        })
+    }
+}
+
+fn tensor_from<T: Datum + Copy>(shape: &[usize], data: Vec<T>) -> Result<Tensor, ModelError> {
+    tract_ndarray::Array::from_shape_vec(shape, data)
+        .map(Tensor::from)
+        .map_err(|e| ModelError::Run(format!("input shape {shape:?}: {e}")))
+}

@@ -1,0 +1,59 @@
+"""ONNX export with named inputs and outputs, dynamic batch and sequence length, metadata that
+the Rust loader checks, and a PyTorch / onnxruntime agreement check (1e-4)."""
+import json
+
+import numpy as np
+import onnx
+import onnxruntime as ort
+import torch
+
+from .data import collate
+
+INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
+OUTPUTS = ["velocity_logits", "orientation_logits", "values"]
+FORMAT = "knack-rules/1"
+
+
+def example(split, n=3):
+    idx = np.arange(min(n, len(split)))
+    x, mask, cloud, inverse, _, _ = collate(split, idx)
+    per_sample = {k: v[inverse] for k, v in cloud.items()}
+    return (x, mask, per_sample["points"], per_sample["sa1_centroids"], per_sample["sa1_groups"],
+            per_sample["sa2_centroids"], per_sample["sa2_groups"])
+
+
+def export(model, manifest, split, path):
+    model.eval()
+    args = example(split)
+    dynamic = {"features": {0: "batch", 1: "steps"}, "mask": {0: "batch", 1: "steps"}}
+    dynamic.update({k: {0: "batch"} for k in INPUTS[2:]})
+    dynamic.update({k: {0: "batch"} for k in OUTPUTS})
+    torch.onnx.export(model, args, str(path), input_names=INPUTS, output_names=OUTPUTS,
+                      dynamic_axes=dynamic, opset_version=17, dynamo=False)
+    graph = onnx.load(str(path))
+    meta = {
+        "format": FORMAT,
+        "generator_version": str(manifest["generator_version"]),
+        "sample_spacing_m": str(manifest["sample_spacing_m"]),
+        "features": ",".join(manifest["features"]),
+        "classes": ",".join(manifest["classes"]),
+        "cloud": json.dumps(manifest["cloud"]),
+        "family": manifest["spec"]["family"],
+    }
+    for k, v in meta.items():
+        graph.metadata_props.add(key=k, value=v)
+    onnx.checker.check_model(graph)
+    onnx.save(graph, str(path))
+    check(model, path, args)
+
+
+def check(model, path, args):
+    """PyTorch and onnxruntime agree to 1e-4 on every output."""
+    with torch.no_grad():
+        expected = [t.numpy() for t in model(*args)]
+    session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
+    got = session.run(OUTPUTS, {k: a.numpy() for k, a in zip(INPUTS, args)})
+    worst = max(float(np.max(np.abs(e - g))) for e, g in zip(expected, got))
+    if worst > 1e-4:
+        raise SystemExit(f"{path}: onnxruntime differs from PyTorch by {worst:.2e} (> 1e-4)")
+    print(f"{path}: onnxruntime agrees with PyTorch to {worst:.1e}")

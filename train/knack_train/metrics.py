@@ -1,0 +1,31 @@
+"""The metrics of INTERFACE.md, defined once (the Rust `knack eval` implements the same):
+macro F1 over straight / corner / none per rule (a class absent from both truth and prediction
+is left out of the mean), MAE per rule over samples whose true class is not none, and the
+combined F1 as the mean of the two rules' macro F1."""
+import numpy as np
+
+RULES = ("velocity_scale", "orientation_offset")
+
+
+def macro_f1(truth, pred, classes=3):
+    scores = []
+    for c in range(classes):
+        tp = np.sum((pred == c) & (truth == c))
+        fp = np.sum((pred == c) & (truth != c))
+        fn = np.sum((pred != c) & (truth == c))
+        if tp + fp + fn > 0:
+            scores.append(2 * tp / (2 * tp + fp + fn))
+    return float(np.mean(scores)) if scores else 1.0
+
+
+def metrics(true_classes, true_values, pred_classes, pred_values):
+    out = {"n": int(len(true_classes))}
+    f1s = []
+    for k, name in enumerate(RULES):
+        active = true_classes[:, k] != 2
+        f1 = macro_f1(true_classes[:, k], pred_classes[:, k])
+        mae = float(np.mean(np.abs(pred_values[active, k] - true_values[active, k]))) if active.any() else 0.0
+        out[name] = {"f1": f1, "mae": mae}
+        f1s.append(f1)
+    out["combined_f1"] = float(np.mean(f1s))
+    return out

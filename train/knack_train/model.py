@@ -1,0 +1,102 @@
+"""The paper's network (REFERENCE.md), narrowed to train on two CPU cores.
+
+Structure as in the paper: a 1D-conv trajectory encoder (10 -> 64 -> 128 -> 64, kernel 3,
+ReLU, masked mean pooling); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
+LayerNorm) fed with the Rust-computed sampling and grouping indices; concatenation; a shared
+MLP (-> 64 -> 16, dropout 0.1); per rule one 3-class head and one regression value.
+
+Changed for CPU training: the PointNet++ MLP widths are a quarter of the paper's (SA1 16,16,32;
+SA2 32,32,64; SA3 64,128; head 128 -> 128 instead of 1024 -> 512 -> 256), since the CAD branch
+cost about 20x the trajectory branch at full width and the current rule vocabulary does not
+condition on the workpiece (the paper says the same). Sampling sizes (1024 points, 512 / 128
+centroids, 32 / 64 samples, radii 0.2 / 0.4) are the paper's.
+
+Input normalisation (dt and velocity z-scored with training statistics) and the de-normalisation
+of the regression targets are buffers inside the graph, so the ONNX model takes raw features.
+"""
+import torch
+from torch import nn
+
+
+def gather(points, index):
+    """points [B, N, C], index [B, ...] -> [B, ..., C], as one flat Gather (exports to ONNX
+    Gather on axis 0, which tract runs)."""
+    b, n, c = points.shape
+    offset = (torch.arange(b, dtype=index.dtype, device=index.device) * n).reshape((b,) + (1,) * (index.dim() - 1))
+    flat = points.reshape(b * n, c)
+    return flat[(index + offset).reshape(-1)].reshape(index.shape + (c,))
+
+
+def mlp(widths):
+    layers = []
+    for a, b in zip(widths[:-1], widths[1:]):
+        layers += [nn.Linear(a, b), nn.ReLU()]
+    return nn.Sequential(*layers)
+
+
+class SetAbstraction(nn.Module):
+    def __init__(self, in_features, widths):
+        super().__init__()
+        self.mlp = mlp([in_features + 3] + list(widths))
+
+    def forward(self, xyz, features, centroids, groups):
+        centre = gather(xyz, centroids)
+        local = gather(xyz, groups) - centre.unsqueeze(2)
+        grouped = local if features is None else torch.cat([local, gather(features, groups)], -1)
+        return centre, self.mlp(grouped).amax(dim=2)
+
+
+class CadEncoder(nn.Module):
+    def __init__(self, widths=((16, 16, 32), (32, 32, 64), (64, 128)), out=128):
+        super().__init__()
+        self.sa1 = SetAbstraction(0, widths[0])
+        self.sa2 = SetAbstraction(widths[0][-1], widths[1])
+        self.sa3 = mlp([widths[1][-1] + 3] + list(widths[2]))
+        self.head = nn.Sequential(nn.Linear(widths[2][-1], out), nn.LayerNorm(out), nn.ReLU())
+
+    def forward(self, points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups):
+        xyz1, f1 = self.sa1(points, None, sa1_centroids, sa1_groups)
+        xyz2, f2 = self.sa2(xyz1, f1, sa2_centroids, sa2_groups)
+        g = self.sa3(torch.cat([xyz2, f2], -1)).amax(dim=1)
+        return self.head(g)
+
+
+class TrajectoryEncoder(nn.Module):
+    def __init__(self, mean, std):
+        super().__init__()
+        self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
+        self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
+        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((10, 64), (64, 128), (128, 64))])
+
+    def forward(self, features, mask):
+        # Padding is zeroed after every layer, so a padded batch computes exactly what each
+        # sequence computes alone (what the Rust side runs, one demonstration at a time).
+        m = mask.unsqueeze(1)
+        h = ((features - self.mean) / self.std).transpose(1, 2) * m
+        for conv in self.convs:
+            h = torch.relu(conv(h)) * m
+        return h.sum(-1) / m.sum(-1).clamp(min=1.0)
+
+
+class RuleNet(nn.Module):
+    def __init__(self, feature_mean, feature_std, value_mean, value_std):
+        super().__init__()
+        self.trajectory = TrajectoryEncoder(feature_mean, feature_std)
+        self.cad = CadEncoder()
+        self.shared = nn.Sequential(nn.Linear(64 + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU(), nn.Dropout(0.1))
+        self.velocity_class = nn.Linear(16, 3)
+        self.orientation_class = nn.Linear(16, 3)
+        self.value = nn.Linear(16, 2)
+        self.register_buffer("value_mean", torch.tensor(value_mean, dtype=torch.float32))
+        self.register_buffer("value_std", torch.tensor(value_std, dtype=torch.float32))
+
+    def heads(self, trajectory, cad):
+        h = self.shared(torch.cat([trajectory, cad], -1))
+        return self.velocity_class(h), self.orientation_class(h), self.value(h)
+
+    def forward(self, features, mask, points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups):
+        """Raw features in; class logits (straight, corner, none) per rule and the two rule
+        values in their units (factor, radians) out."""
+        cad = self.cad(points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups)
+        v, o, z = self.heads(self.trajectory(features, mask), cad)
+        return v, o, z * self.value_std + self.value_mean

@@ -1,0 +1,126 @@
+"""Train, select on validation, test, export.
+
+    python -m knack_train.train --data DATA --out models/NAME [--epochs N] [--zero-shot D ...]
+
+writes NAME.onnx, NAME.metrics.json (test metrics, INTERFACE.md format, plus zero-shot sets)
+and NAME.pt (the selected checkpoint).
+"""
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from tqdm import tqdm
+
+from .data import batches, collate, concat, load_manifest, load_split
+from .export import export
+from .metrics import metrics
+from .model import RuleNet
+
+
+def value_statistics(split):
+    mean, std = [], []
+    for k in range(2):
+        active = split.values[split.classes[:, k] != 2, k]
+        mean.append(float(active.mean()) if len(active) else 0.0)
+        std.append(float(active.std()) if len(active) > 1 else 1.0)
+    return mean, std
+
+
+def predict(model, split, batch_size=64):
+    model.eval()
+    classes, values = [], []
+    with torch.no_grad():
+        for idx in batches(split, batch_size):
+            x, mask, cloud, inverse, _, _ = collate(split, idx)
+            cad = model.cad(**cloud)[inverse]
+            v, o, z = model.heads(model.trajectory(x, mask), cad)
+            classes.append(torch.stack([v.argmax(-1), o.argmax(-1)], -1).numpy())
+            values.append((z * model.value_std + model.value_mean).numpy())
+    return np.concatenate(classes), np.concatenate(values)
+
+
+def evaluate(model, split):
+    c, v = predict(model, split)
+    return metrics(split.classes, split.values, c, v)
+
+
+def score(m):
+    """Validation score to minimise: classification errors plus MAEs relative to each rule's
+    range (selection by validation MAE, with misclassification counted)."""
+    return (2 - m["velocity_scale"]["f1"] - m["orientation_offset"]["f1"]
+            + m["velocity_scale"]["mae"] / 2.9 + m["orientation_offset"]["mae"] / 1.0)
+
+
+def train(args):
+    torch.manual_seed(args.seed)
+    torch.use_deterministic_algorithms(True)
+    torch.set_num_threads(args.threads)
+    rng = np.random.default_rng(args.seed)
+    manifest = load_manifest(args.data)
+    tr, va, te = (load_split(args.data, s) for s in ("train", "val", "test"))
+    vmean, vstd = value_statistics(tr)
+    model = RuleNet(manifest["feature_mean"], manifest["feature_std"], vmean, vstd)
+    opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-2)
+    steps = args.epochs * len(batches(tr, args.batch_size))
+    schedule = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=max(steps, 1), pct_start=0.15)
+    ce, huber = nn.CrossEntropyLoss(), nn.HuberLoss(reduction="none", delta=1.0)
+    best, best_state, history = float("inf"), None, []
+    started = time.time()
+    for epoch in range(args.epochs):
+        model.train()
+        total = 0.0
+        for idx in tqdm(batches(tr, args.batch_size, rng), desc=f"epoch {epoch + 1}/{args.epochs}", leave=False):
+            x, mask, cloud, inverse, classes, values = collate(tr, idx)
+            cad = model.cad(**cloud)[inverse]
+            v, o, z = model.heads(model.trajectory(x, mask), cad)
+            target = (values - model.value_mean) / model.value_std
+            active = (classes != 2).float()
+            reg = (huber(z, target) * active).sum() / active.sum().clamp(min=1.0)
+            loss = ce(v, classes[:, 0]) + ce(o, classes[:, 1]) + reg
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            schedule.step()
+            total += loss.item() * len(idx)
+        m = evaluate(model, va) if len(va) else evaluate(model, tr)
+        s = score(m)
+        history.append({"epoch": epoch + 1, "loss": total / len(tr), "val": m, "score": s})
+        tqdm.write(f"epoch {epoch + 1}: loss {total / len(tr):.4f}  val vF1 {m['velocity_scale']['f1']:.4f} "
+                   f"vMAE {m['velocity_scale']['mae']:.4f}  oF1 {m['orientation_offset']['f1']:.4f} "
+                   f"oMAE {m['orientation_offset']['mae']:.4f}  ({time.time() - started:.0f} s)")
+        if s < best:
+            best, best_state = s, {k: t.clone() for k, t in model.state_dict().items()}
+    model.load_state_dict(best_state)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(model.state_dict(), out.with_suffix(".pt"))
+    result = {**(evaluate(model, te) if len(te) else evaluate(model, tr)),
+              "data": str(args.data), "epochs": args.epochs, "train_seconds": round(time.time() - started, 1),
+              "selected_epoch": int(np.argmin([h["score"] for h in history]) + 1), "history": history}
+    for extra in args.zero_shot:
+        whole = concat([load_split(extra, s) for s in ("train", "val", "test")])
+        result.setdefault("zero_shot", {})[Path(extra).name] = evaluate(model, whole)
+    export(model, manifest, te if len(te) else tr, out.with_suffix(".onnx"))
+    out.with_suffix(".metrics.json").write_text(json.dumps(result, indent=2))
+    print(json.dumps({k: result[k] for k in ("n", "velocity_scale", "orientation_offset", "combined_f1")}))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--epochs", type=int, default=30)
+    p.add_argument("--batch-size", type=int, default=40)
+    p.add_argument("--lr", type=float, default=2e-3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--zero-shot", nargs="*", default=[])
+    train(p.parse_args())
+
+
+if __name__ == "__main__":
+    main()
