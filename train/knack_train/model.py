@@ -13,6 +13,11 @@ centroids, 32 / 64 samples, radii 0.2 / 0.4) are the paper's.
 
 Input normalisation (dt and velocity z-scored with training statistics) and the de-normalisation
 of the regression targets are buffers inside the graph, so the ONNX model takes raw features.
+
+Added: two channels derived inside the graph from the 10-D features, log(dt) and the speed |v|,
+z-scored like the others (12 channels into the first conv). The steady-state speed factor a
+velocity rule sets is a ratio of speeds; log(dt) makes it a shift and |v| removes the
+direction of travel, which the convolutions otherwise have to learn to factor out.
 """
 import torch
 from torch import nn
@@ -61,18 +66,26 @@ class CadEncoder(nn.Module):
         return self.head(g)
 
 
+def derived(features):
+    """The 10 raw features plus log(dt) and |v|: [B, T, 12]."""
+    dt = features[..., 0:1].clamp(min=1e-6)
+    speed = torch.sqrt((features[..., 1:4] ** 2).sum(-1, keepdim=True))
+    return torch.cat([features, torch.log(dt), speed], -1)
+
+
 class TrajectoryEncoder(nn.Module):
     def __init__(self, mean, std):
+        """`mean`, `std`: the 12 channels' training statistics (see `derived`)."""
         super().__init__()
         self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
-        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((10, 64), (64, 128), (128, 64))])
+        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((12, 64), (64, 128), (128, 64))])
 
     def forward(self, features, mask):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each
         # sequence computes alone (what the Rust side runs, one demonstration at a time).
         m = mask.unsqueeze(1)
-        h = ((features - self.mean) / self.std).transpose(1, 2) * m
+        h = ((derived(features) - self.mean) / self.std).transpose(1, 2) * m
         for conv in self.convs:
             h = torch.relu(conv(h)) * m
         return h.sum(-1) / m.sum(-1).clamp(min=1.0)

@@ -7,6 +7,7 @@ and NAME.pt (the selected checkpoint).
 """
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from tqdm import tqdm
 from .data import batches, collate, concat, load_manifest, load_split
 from .export import export
 from .metrics import metrics
-from .model import RuleNet
+from .model import RuleNet, derived
 
 
 def value_statistics(split):
@@ -27,6 +28,15 @@ def value_statistics(split):
         active = split.values[split.classes[:, k] != 2, k]
         mean.append(float(active.mean()) if len(active) else 0.0)
         std.append(float(active.std()) if len(active) > 1 else 1.0)
+    return mean, std
+
+
+def feature_statistics(split, manifest):
+    """Training statistics of the 12 input channels: the manifest's (computed in Rust) for dt
+    and velocity, the 6D part left raw, and log(dt) and |v| measured here."""
+    extra = derived(torch.from_numpy(split.features))[:, 10:].numpy().astype(np.float64)
+    mean = list(manifest["feature_mean"]) + extra.mean(0).tolist()
+    std = list(manifest["feature_std"]) + np.maximum(extra.std(0), 1e-9).tolist()
     return mean, std
 
 
@@ -63,7 +73,8 @@ def train(args):
     manifest = load_manifest(args.data)
     tr, va, te = (load_split(args.data, s) for s in ("train", "val", "test"))
     vmean, vstd = value_statistics(tr)
-    model = RuleNet(manifest["feature_mean"], manifest["feature_std"], vmean, vstd)
+    fmean, fstd = feature_statistics(tr, manifest)
+    model = RuleNet(fmean, fstd, vmean, vstd)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-2)
     steps = args.epochs * len(batches(tr, args.batch_size))
     schedule = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=max(steps, 1), pct_start=0.15)
@@ -73,7 +84,9 @@ def train(args):
     for epoch in range(args.epochs):
         model.train()
         total = 0.0
-        for idx in tqdm(batches(tr, args.batch_size, rng), desc=f"epoch {epoch + 1}/{args.epochs}", leave=False):
+        bar = tqdm(batches(tr, args.batch_size, rng), desc=f"epoch {epoch + 1}/{args.epochs}", leave=False,
+                   disable=not sys.stderr.isatty())
+        for idx in bar:
             x, mask, cloud, inverse, classes, values = collate(tr, idx)
             cad = model.cad(**cloud)[inverse]
             v, o, z = model.heads(model.trajectory(x, mask), cad)
