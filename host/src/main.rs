@@ -142,6 +142,14 @@ enum Command {
         #[arg(long)]
         plot: Option<PathBuf>,
     },
+    /// Convert a MaskPlanner / PaintNet trajectory.txt (X;Y;Z;A;B;C;strokeId, mm, degrees)
+    /// into a path CSV.
+    ImportMaskplanner {
+        trajectory: PathBuf,
+        /// Path CSV to write.
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Run the built-in firmware scenario on the host.
     Scenario {
         /// Print the digest line (and samples) that the firmware prints under QEMU.
@@ -389,6 +397,12 @@ fn run(cli: Cli) -> Result<()> {
                 tagged.len(),
                 tagged.len() - corners
             );
+            Ok(())
+        }
+        Command::ImportMaskplanner { trajectory, out } => {
+            let planned = io::read_maskplanner(&trajectory)?;
+            io::write_planned_csv(&out, &planned)?;
+            println!("{} waypoints -> {}", planned.len(), out.display());
             Ok(())
         }
         Command::Scenario { digest } => {

@@ -14,10 +14,13 @@ centroids, 32 / 64 samples, radii 0.2 / 0.4) are the paper's.
 Input normalisation (dt and velocity z-scored with training statistics) and the de-normalisation
 of the regression targets are buffers inside the graph, so the ONNX model takes raw features.
 
-Added: two channels derived inside the graph from the 10-D features, log(dt) and the speed |v|,
-z-scored like the others (12 channels into the first conv). The steady-state speed factor a
-velocity rule sets is a ratio of speeds; log(dt) makes it a shift and |v| removes the
-direction of travel, which the convolutions otherwise have to learn to factor out.
+Added: three channels derived inside the graph from the 10-D features, z-scored like the others
+(13 channels into the first conv): log(dt), the speed |v|, and the lean z·v/|v| (the tool axis,
+the cross product of the two 6D columns, along the direction of travel). The steady-state speed
+factor a velocity rule sets is a ratio of speeds: log(dt) makes it a shift and |v| removes the
+direction of travel. An orientation rule tilts the tool about z × t, so its angle shows as the
+lean's sine whatever the workpiece's pose and the stroke's direction; from the raw 6D columns
+the network would have to learn that invariance from data.
 """
 import torch
 from torch import nn
@@ -67,19 +70,22 @@ class CadEncoder(nn.Module):
 
 
 def derived(features):
-    """The 10 raw features plus log(dt) and |v|: [B, T, 12]."""
+    """The 10 raw features plus log(dt), |v| and the lean z.v/|v|: [B, T, 13]."""
     dt = features[..., 0:1].clamp(min=1e-6)
-    speed = torch.sqrt((features[..., 1:4] ** 2).sum(-1, keepdim=True))
-    return torch.cat([features, torch.log(dt), speed], -1)
+    v = features[..., 1:4]
+    speed = torch.sqrt((v ** 2).sum(-1, keepdim=True))
+    z = torch.cross(features[..., 4:7], features[..., 7:10], dim=-1)
+    lean = (z * v).sum(-1, keepdim=True) / speed.clamp(min=1e-6)
+    return torch.cat([features, torch.log(dt), speed, lean], -1)
 
 
 class TrajectoryEncoder(nn.Module):
     def __init__(self, mean, std):
-        """`mean`, `std`: the 12 channels' training statistics (see `derived`)."""
+        """`mean`, `std`: the 13 channels' training statistics (see `derived`)."""
         super().__init__()
         self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
-        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((12, 64), (64, 128), (128, 64))])
+        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((13, 64), (64, 128), (128, 64))])
 
     def forward(self, features, mask):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each

@@ -12,7 +12,10 @@ use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
-    anyhow::ensure!(args.len() >= 3, "usage: infer_latency MODEL.onnx DATA_DIR [RUNS]");
+    anyhow::ensure!(
+        args.len() >= 3,
+        "usage: infer_latency MODEL.onnx DATA_DIR [RUNS]"
+    );
     let model = RuleModel::load(Path::new(&args[1]))?;
     let data = read_split(Path::new(&args[2]), "test")?;
     let runs: usize = args.get(3).map_or(Ok(200), |s| s.parse())?;

@@ -3,12 +3,14 @@
 //! failure leaves nothing half-written.
 
 mod atomic;
+mod maskplanner;
 mod path_csv;
 mod rules_json;
 mod trajectory_csv;
 mod trajectory_read;
 
 pub use atomic::write_atomically;
+pub use maskplanner::read_maskplanner;
 pub use path_csv::{
     read_path_csv, to_path, write_path_csv, write_path_rows, write_planned_csv, PlannedWaypoint,
 };
