@@ -40,20 +40,9 @@ fn staircase<const N: usize>(arms: usize) -> Box<Path<N>> {
     path
 }
 
+/// The built-in scenario's rules: velocity x1.8 on straights, a 0.25 rad tilt on corners.
 fn rules() -> RuleSet {
-    RuleSet::new(&[
-        Rule {
-            kind: RuleKind::VelocityScale,
-            target: Target::Straight,
-            value: 1.8,
-        },
-        Rule {
-            kind: RuleKind::OrientationOffset,
-            target: Target::Corner,
-            value: 0.25,
-        },
-    ])
-    .unwrap()
+    scenario::rules().expect("the built-in rules are valid")
 }
 
 /// Per-step latency while the tool is moving along `path` (restarted whenever it finishes).
