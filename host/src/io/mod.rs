@@ -40,3 +40,25 @@ pub enum IoError {
     #[error("{file}: {what}")]
     Unusable { file: PathBuf, what: String },
 }
+
+/// A CSV reader on `file` (fields trimmed) and its header row.
+fn open_csv(
+    file: &std::path::Path,
+) -> Result<(csv::Reader<std::fs::File>, csv::StringRecord), IoError> {
+    let mut reader = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(file)
+        .map_err(|e| IoError::Io {
+            file: file.to_path_buf(),
+            source: e.into(),
+        })?;
+    let header = reader
+        .headers()
+        .map_err(|e| IoError::Invalid {
+            file: file.to_path_buf(),
+            line: 1,
+            what: e.to_string(),
+        })?
+        .clone();
+    Ok((reader, header))
+}

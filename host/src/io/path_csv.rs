@@ -1,6 +1,6 @@
 //! Path CSV: `x,y,z,qw,qx,qy,qz,stroke[,segment]`, metres, quaternion w-first.
 
-use super::{write_atomically, IoError};
+use super::{open_csv, write_atomically, IoError};
 use crate::HostPath;
 use knack_core::{Quat, SegmentClass, Vec3, Waypoint};
 use nalgebra::Quaternion;
@@ -24,17 +24,7 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, IoError> {
         line,
         what,
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(file)
-        .map_err(|e| IoError::Io {
-            file: file.to_path_buf(),
-            source: e.into(),
-        })?;
-    let header = reader
-        .headers()
-        .map_err(|e| invalid(1, e.to_string()))?
-        .clone();
+    let (mut reader, header) = open_csv(file)?;
     let names: Vec<&str> = header.iter().collect();
     let has_segment = match names.as_slice() {
         [rest @ .., "segment"] if rest == COLUMNS => true,

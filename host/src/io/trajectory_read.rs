@@ -1,7 +1,7 @@
 //! Reading a demonstration: a trajectory CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
-use super::IoError;
+use super::{open_csv, IoError};
 use crate::features::Sample;
 use knack_core::{Quat, Vec3};
 use nalgebra::Quaternion;
@@ -15,17 +15,7 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, IoError> {
         line,
         what,
     };
-    let mut reader = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_path(file)
-        .map_err(|e| IoError::Io {
-            file: file.to_path_buf(),
-            source: e.into(),
-        })?;
-    let header = reader
-        .headers()
-        .map_err(|e| invalid(1, e.to_string()))?
-        .clone();
+    let (mut reader, header) = open_csv(file)?;
     if header.iter().take(8).ne(COLUMNS) {
         return Err(invalid(
             1,

@@ -1,0 +1,29 @@
+//! Dataset generation wall time: the paper's full L-shape set (10,000 demonstrations) through
+//! `knack_host::dataset::generate`, on every core rayon finds.
+//!
+//! `cargo run --release -p knack-bench --bin generate_time -- [COUNT]`
+
+use knack_host::dataset::{generate, Spec};
+use knack_host::workpiece::Family;
+use std::time::Instant;
+
+fn main() -> anyhow::Result<()> {
+    let count: usize = std::env::args().nth(1).map_or(Ok(10_000), |s| s.parse())?;
+    let dir = std::env::temp_dir().join(format!("knack-generate-time-{}", std::process::id()));
+    let spec = Spec {
+        family: Family::Lshape,
+        count,
+        seed: 7,
+        demos_per_object: 10,
+    };
+    let started = Instant::now();
+    let summary = generate(&spec, &dir, &indicatif::ProgressBar::hidden())?;
+    let seconds = started.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&dir)?;
+    println!(
+        "{{\"demonstrations\": {count}, \"threads\": {}, \"seconds\": {seconds:.2}, \"steps\": {}}}",
+        rayon::current_num_threads(),
+        summary.steps.iter().sum::<usize>()
+    );
+    Ok(())
+}
