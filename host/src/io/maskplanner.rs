@@ -7,7 +7,7 @@
 //! the cyclic permutation taking z to x: tool +Z = R·[1,0,0] (spray), tool +X = R·[0,1,0],
 //! tool +Y = R·[0,0,1].
 
-use super::{IoError, PlannedWaypoint};
+use super::{finite_columns, IoError, PlannedWaypoint};
 use knack_core::{Quat, Vec3};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::Path;
@@ -50,23 +50,7 @@ pub fn read_maskplanner(file: &Path) -> Result<Vec<PlannedWaypoint>, IoError> {
                 ),
             ));
         }
-        let mut v = [0f64; 7];
-        for (k, (slot, text)) in v.iter_mut().zip(&fields).enumerate() {
-            *slot = text
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    invalid(
-                        line,
-                        format!(
-                            "column {} ({}): expected a finite number, found {text:?}",
-                            k + 1,
-                            COLUMNS[k]
-                        ),
-                    )
-                })?;
-        }
+        let v = finite_columns(file, line, COLUMNS, fields.iter().copied())?;
         let stroke = v[6];
         if stroke < 0.0 || stroke > f64::from(u16::MAX) || stroke.fract() != 0.0 {
             return Err(invalid(

@@ -62,3 +62,30 @@ fn open_csv(
         .clone();
     Ok((reader, header))
 }
+
+/// The first `N` fields as finite numbers; the first that is not is named by its column.
+fn finite_columns<'a, const N: usize>(
+    file: &std::path::Path,
+    line: u64,
+    names: [&str; N],
+    fields: impl IntoIterator<Item = &'a str>,
+) -> Result<[f64; N], IoError> {
+    let mut values = [0f64; N];
+    let mut fields = fields.into_iter();
+    for (k, (slot, name)) in values.iter_mut().zip(names).enumerate() {
+        let text = fields.next().unwrap_or("");
+        *slot = text
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| IoError::Invalid {
+                file: file.to_path_buf(),
+                line,
+                what: format!(
+                    "column {} ({name}): expected a finite number, found {text:?}",
+                    k + 1
+                ),
+            })?;
+    }
+    Ok(values)
+}

@@ -1,7 +1,7 @@
 //! Reading a demonstration: a trajectory CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
-use super::{open_csv, IoError};
+use super::{finite_columns, open_csv, IoError};
 use crate::features::Sample;
 use knack_core::{Quat, Vec3};
 use nalgebra::Quaternion;
@@ -27,24 +27,7 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, IoError> {
         let record =
             record.map_err(|e| invalid(e.position().map_or(0, |p| p.line()), e.to_string()))?;
         let line = record.position().map_or(0, |p| p.line());
-        let mut v = [0f64; 8];
-        for (k, slot) in v.iter_mut().enumerate() {
-            let text = record.get(k).unwrap_or("");
-            *slot = text
-                .parse::<f64>()
-                .ok()
-                .filter(|x| x.is_finite())
-                .ok_or_else(|| {
-                    invalid(
-                        line,
-                        format!(
-                            "column {} ({}): expected a finite number, found {text:?}",
-                            k + 1,
-                            COLUMNS[k]
-                        ),
-                    )
-                })?;
-        }
+        let v = finite_columns(file, line, COLUMNS, record.iter())?;
         if out.last().is_some_and(|s| v[0] <= s.t) {
             return Err(invalid(line, "column 1 (t): time must increase".into()));
         }
