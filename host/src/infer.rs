@@ -120,16 +120,13 @@ impl RuleModel {
                 "inputs {names:?}, expected {INPUTS:?}"
             )));
         }
-        let outputs: Vec<String> = model
+        let outputs = model
             .output_outlets()
             .map_err(|e| unreadable(e.to_string()))?
-            .iter()
-            .map(|o| model.node(o.node).name.clone())
-            .collect();
-        if outputs.len() != OUTPUTS.len() {
+            .len();
+        if outputs != OUTPUTS.len() {
             return Err(incompatible(format!(
-                "{} outputs, expected {OUTPUTS:?}",
-                outputs.len()
+                "{outputs} outputs, expected {OUTPUTS:?}"
             )));
         }
         let steps = model.symbols.sym("steps");

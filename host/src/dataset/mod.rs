@@ -14,7 +14,7 @@ pub use read::{read_split, SplitData};
 pub use rules::{class_index, draw_rules};
 
 use crate::cloud::{Cloud, CloudSpec};
-use crate::features::{features, Resampler, Sample, FEATURES, SAMPLE_SPACING};
+use crate::features::{features, Resampler, Sample, FEATURES};
 use crate::io::to_path;
 use crate::segment::Segmenter;
 use crate::simulate::SimulateError;
@@ -165,9 +165,4 @@ pub fn split(objects: usize, seed: u64) -> [Vec<usize>; 3] {
     let (a, rest) = order.split_at(train);
     let (b, c) = rest.split_at(val.min(rest.len()));
     [a.to_vec(), b.to_vec(), c.to_vec()]
-}
-
-/// The spacing the features were sampled at, for the manifest.
-pub fn sample_spacing() -> f32 {
-    SAMPLE_SPACING
 }

@@ -85,11 +85,7 @@ fn gather(objects: &[&Object], spec: &CloudSpec) -> SplitArrays {
     SplitArrays {
         features: Array2::from_shape_vec((steps, FEATURES), flat).unwrap_or_default(),
         offsets: Array1::from(offsets),
-        object: per(&|_| 0)
-            .iter()
-            .zip(&demos)
-            .map(|(_, (i, _))| *i as i64)
-            .collect(),
+        object: Array1::from_iter(demos.iter().map(|(i, _)| *i as i64)),
         labels: [
             per(&|d| class_index(d.rules[0].target)),
             per(&|d| class_index(d.rules[1].target)),
@@ -220,7 +216,7 @@ pub fn write_dataset(
         "spec": spec,
         "control": format!("{:?}", knack_core::ControlParams::default()),
         "segmentation": format!("{:?}", crate::segment::Segmenter::default()),
-        "sample_spacing_m": super::sample_spacing(),
+        "sample_spacing_m": crate::features::SAMPLE_SPACING,
         "features": ["dt", "vx", "vy", "vz", "r00", "r10", "r20", "r01", "r11", "r21"],
         "feature_mean": [mean[0], mean[1], mean[2], mean[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         "feature_std": [std[0], std[1], std[2], std[3], 1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
