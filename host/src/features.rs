@@ -7,12 +7,17 @@
 //! `[dt, vx, vy, vz, R00, R10, R20, R01, R11, R21]` — seconds, m/s, and the first two columns of
 //! the rotation matrix at the step's start (Zhou et al.'s 6D representation).
 
-use knack_core::{Quat, Vec3};
+use crate::segment::Segmenter;
+use knack_core::{Quat, SegmentClass, Vec3};
 
 /// Distance travelled between two resampled points, metres.
 pub const SAMPLE_SPACING: f32 = 0.004;
 /// Width of a feature vector.
-pub const FEATURES: usize = 10;
+pub const FEATURES: usize = 11;
+/// The feature names, in column order (the model's metadata and the dataset manifest carry them).
+pub const FEATURE_NAMES: [&str; FEATURES] = [
+    "dt", "vx", "vy", "vz", "r00", "r10", "r20", "r01", "r11", "r21", "corner",
+];
 
 /// One trajectory sample: time, position, orientation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,14 +64,21 @@ pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
 
 /// The features of a resampled trajectory: one row per consecutive pair.
 pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
+    let points: Vec<[f64; 3]> = samples
+        .iter()
+        .map(|s| s.position.map(f64::from).into())
+        .collect();
+    let classes = Segmenter::default().segment(&points, &vec![0; points.len()]);
     samples
         .windows(2)
-        .map(|w| {
+        .zip(classes)
+        .map(|(w, class)| {
             let (a, b) = (&w[0], &w[1]);
             let dt = (b.t - a.t) as f32;
             let v = (b.position - a.position) / dt;
             let r = a.orientation.to_rotation_matrix();
             let m = r.matrix();
+            let corner = f32::from(u8::from(class == SegmentClass::Corner));
             [
                 dt,
                 v.x,
@@ -78,6 +90,7 @@ pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
                 m[(0, 1)],
                 m[(1, 1)],
                 m[(2, 1)],
+                corner,
             ]
         })
         .collect()
@@ -100,7 +113,7 @@ mod tests {
         assert_eq!(f.len(), 10);
         for row in &f {
             assert!((row[1] - 0.04).abs() < 1e-3, "{row:?}");
-            assert_eq!(&row[4..], &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0]);
+            assert_eq!(&row[4..], &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0], "straight");
         }
     }
 }

@@ -7,14 +7,14 @@
 //! the training data.
 
 use crate::cloud::{Cloud, CloudSpec};
-use crate::features::{FEATURES, SAMPLE_SPACING};
+use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
 use knack_core::{Rule, RuleKind, Target};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use tract_onnx::prelude::*;
 
 /// The model format this build reads (written by `train/knack_train/export.py`).
-pub const FORMAT: &str = "knack-rules/1";
+pub const FORMAT: &str = "knack-rules/2";
 const INPUTS: [&str; 7] = [
     "features",
     "mask",
@@ -25,7 +25,7 @@ const INPUTS: [&str; 7] = [
     "sa2_groups",
 ];
 const OUTPUTS: [&str; 3] = ["velocity_logits", "orientation_logits", "values"];
-const FEATURE_NAMES: &str = "dt,vx,vy,vz,r00,r10,r20,r01,r11,r21";
+
 const TARGETS: [Target; 3] = [Target::Straight, Target::Corner, Target::None];
 
 #[derive(Debug, thiserror::Error)]
@@ -90,9 +90,10 @@ impl RuleModel {
                 get("format")?
             )));
         }
-        if get("features")? != FEATURE_NAMES {
+        let names = FEATURE_NAMES.join(",");
+        if get("features")? != names {
             return Err(incompatible(format!(
-                "features {:?}, expected {FEATURE_NAMES:?}",
+                "features {:?}, expected {names:?}",
                 get("features")?
             )));
         }

@@ -8,7 +8,7 @@ use knack_host::io;
 use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
 use knack_host::workpiece::{workpiece, Family};
-use knack_host::{dataset, features, mesh, metrics, transfer};
+use knack_host::{dataset, features, live, mesh, metrics, transfer};
 
 /// Seed of the point cloud sampled from a CAD mesh at inference.
 const CLOUD_SEED: u64 = 0;
@@ -150,6 +150,76 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// The whole system at once: infer rules from an L-shape demonstration with the bundled
+    /// model, start a controller process, stream the rules and a window's path to it over shared
+    /// memory, and report inferred against true rules, transfer fidelity and loop jitter.
+    Demo {
+        /// Directory for the demo's files and plots.
+        #[arg(long, default_value = "out/demo")]
+        out: PathBuf,
+        #[arg(long, default_value_os_t = knack_host::live::demo::bundled_model())]
+        model: PathBuf,
+    },
+    /// The fixed-rate controller process: runs what the host publishes on bus `--service`;
+    /// prints its report (JSON) on exit (SIGINT, SIGTERM or --ticks).
+    Controller {
+        #[arg(long, default_value_t = 1000)]
+        rate_hz: u32,
+        /// Bus name (1 to 40 of [A-Za-z0-9_-]).
+        #[arg(long)]
+        service: String,
+        /// Stop after this many ticks.
+        #[arg(long)]
+        ticks: Option<u64>,
+        /// Flag the host lost after this long without its heartbeat, milliseconds.
+        #[arg(long, default_value_t = 200)]
+        host_timeout_ms: u64,
+        /// Pin the loop to this CPU.
+        #[arg(long)]
+        cpu: Option<usize>,
+        /// SCHED_FIFO priority (1-99), where permitted.
+        #[arg(long, default_value_t = 80)]
+        priority: u8,
+        /// Write the record of what was applied when (for `knack replay`).
+        #[arg(long)]
+        record: Option<PathBuf>,
+    },
+    /// The host process: infers the rules of a demonstration, segments a path, publishes both to
+    /// the controller on bus `--service`, and collects its telemetry until the path is done.
+    Host {
+        #[arg(long)]
+        model: PathBuf,
+        /// Demonstration trajectory CSV.
+        #[arg(long)]
+        demo: PathBuf,
+        /// The demonstration's workpiece mesh.
+        #[arg(long)]
+        demo_cad: PathBuf,
+        /// Path CSV to run (segmented when it has no segment column).
+        #[arg(long)]
+        path: PathBuf,
+        #[arg(long)]
+        service: String,
+        /// Publish `--rules` this many seconds after the path.
+        #[arg(long, requires = "rules")]
+        update_after: Option<f64>,
+        /// Rules JSON published at `--update-after`.
+        #[arg(long, requires = "update_after")]
+        rules: Option<PathBuf>,
+        /// Telemetry of the run as a trajectory CSV.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Give up after this long, seconds.
+        #[arg(long, default_value_t = 600.0)]
+        timeout: f64,
+    },
+    /// Replay a controller's record offline through knack-core and check it is bit-identical.
+    Replay {
+        record: PathBuf,
+        /// Trajectory CSV of the replayed run.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Run the built-in firmware scenario on the host.
     Scenario {
         /// Print the digest line (and samples) that the firmware prints under QEMU.
@@ -269,6 +339,138 @@ fn run(cli: Cli) -> Result<()> {
                     speed / nominal
                 );
             }
+            Ok(())
+        }
+        Command::Demo { out, model } => knack_host::live::demo::run(&out, &model),
+        Command::Controller {
+            rate_hz,
+            service,
+            ticks,
+            host_timeout_ms,
+            cpu,
+            priority,
+            record,
+        } => {
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+                signal_hook::flag::register(signal, stop.clone())?;
+            }
+            let params = ControlParams {
+                rate_hz,
+                ..ControlParams::default()
+            };
+            params.validate()?;
+            let settings = live::controller::Settings {
+                service,
+                rate_hz,
+                ticks,
+                host_timeout: std::time::Duration::from_millis(host_timeout_ms),
+                cpu,
+                priority,
+                params,
+            };
+            let mut rec = live::record::Record::new(record.is_some(), params);
+            let report = live::controller::run(&settings, &stop, &mut rec)?;
+            if let Some(file) = record {
+                rec.write(&file)?;
+            }
+            let j = &report.jitter;
+            eprintln!(
+                "controller: {} ticks, jitter p50 {} us p99 {} us p99.9 {} us max {:.0} us, {} overruns, {} rejected",
+                j.ticks, j.p50_us, j.p99_us, j.p999_us, j.max_us, j.overruns, report.rejected
+            );
+            println!("{}", serde_json::to_string_pretty(&report)?);
+            Ok(())
+        }
+        Command::Host {
+            model,
+            demo,
+            demo_cad,
+            path,
+            service,
+            update_after,
+            rules,
+            out,
+            timeout,
+        } => {
+            let model = RuleModel::load(&model)?;
+            let demo = io::read_trajectory_csv(&demo)?;
+            let cloud = model
+                .cloud_spec()
+                .cloud(&mesh::read_mesh(&demo_cad)?, CLOUD_SEED);
+            let inferred = model.infer(&features::features(&features::resample(demo)), &cloud)?;
+            eprintln!(
+                "host: inferred {}",
+                io::rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
+            );
+            let planned = io::read_path_csv(&path)?;
+            let waypoints = Segmenter::default().tag_missing(&planned);
+            let update = match (update_after, rules) {
+                (Some(after), Some(file)) => Some((
+                    std::time::Duration::try_from_secs_f64(after)
+                        .context("--update-after must be a non-negative number of seconds")?,
+                    io::read_rules_json(&file)?,
+                )),
+                _ => None,
+            };
+            let feed = live::host::Feed {
+                service,
+                path: waypoints,
+                rules: RuleSet::new(&inferred.rules)?,
+                update,
+                until_done: true,
+                timeout: std::time::Duration::try_from_secs_f64(timeout)
+                    .context("--timeout must be a non-negative number of seconds")?,
+            };
+            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+            for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+                signal_hook::flag::register(signal, stop.clone())?;
+            }
+            let fed = live::host::run(&feed, &stop)?;
+            if let Some(out) = out {
+                live::host::write_telemetry_csv(
+                    &out,
+                    &fed.telemetry,
+                    ControlParams::default().rate_hz,
+                )?;
+            }
+            let trips: Vec<String> = fed
+                .round_trips
+                .iter()
+                .map(|(s, t)| {
+                    format!(
+                        "rules {s}: {}",
+                        t.map_or("not seen".into(), |t| format!("{t:.0} us"))
+                    )
+                })
+                .collect();
+            eprintln!(
+                "host: path {:#018x}, {} telemetry samples, done: {}; {}",
+                fed.path_id,
+                fed.telemetry.len(),
+                fed.done,
+                trips.join(", ")
+            );
+            anyhow::ensure!(fed.done, "the controller did not finish the path");
+            Ok(())
+        }
+        Command::Replay { record, out } => {
+            let rec = live::record::Record::read(&record)?;
+            let mut outputs = Vec::new();
+            let digest = format!("{:#018x}", rec.replay(|o| outputs.push(*o))?);
+            if let Some(out) = out {
+                let rate = rec.params.unwrap_or_default().rate_hz;
+                io::write_trajectory_csv(&out, &outputs, rate)?;
+            }
+            anyhow::ensure!(
+                digest == rec.digest,
+                "replay digest {digest} differs from the live run's {}",
+                rec.digest
+            );
+            println!(
+                "replay: {} ticks, digest {digest}: bit-identical to the live run",
+                rec.ticks
+            );
             Ok(())
         }
         Command::Eval {

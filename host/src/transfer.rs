@@ -6,7 +6,7 @@ use crate::features::{features, resample, Sample};
 use crate::infer::{Inference, ModelError, RuleModel};
 use crate::mesh::Mesh;
 use crate::simulate::{simulate, SimulateError};
-use knack_core::{angle_between, ControlParams, Output, Path, RuleSet};
+use knack_core::{angle_between, ControlParams, Output, Path, RuleSet, Vec3};
 
 /// Speed and tilt along the distance the tool has travelled (every tick).
 #[derive(Clone, Debug, Default)]
@@ -18,18 +18,25 @@ pub struct Profile {
 
 /// Speed (m/s) and tilt (rad: the tool axis against the untilted lookahead's) of every tick.
 pub fn profile(outputs: &[Output]) -> Profile {
+    profile_of(outputs.iter().map(|o| {
+        let tilt = angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
+        (o.pose.position, o.speed, tilt)
+    }))
+}
+
+/// The profile of (position, speed, tilt) samples, one per tick.
+pub fn profile_of(samples: impl IntoIterator<Item = (Vec3, f32, f32)>) -> Profile {
     let mut p = Profile::default();
     let mut travelled = 0.0f32;
-    let mut last = outputs.first().map(|o| o.pose.position);
-    for o in outputs {
+    let mut last: Option<Vec3> = None;
+    for (position, speed, tilt) in samples {
         if let Some(l) = last {
-            travelled += (o.pose.position - l).norm();
+            travelled += (position - l).norm();
         }
-        last = Some(o.pose.position);
+        last = Some(position);
         p.distance.push(travelled);
-        p.speed.push(o.speed);
-        p.tilt
-            .push(angle_between(&o.pose.tool_axis(), &o.reference.tool_axis()));
+        p.speed.push(speed);
+        p.tilt.push(tilt);
     }
     p
 }

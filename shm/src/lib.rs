@@ -1,8 +1,27 @@
-//! # knack-shm
+//! knack-shm: the wire between the knack host and controller processes, over iceoryx2 shared
+//! memory.
 //!
-//! The wire between the knack host process (rules, tagged paths) and the controller process
-//! (telemetry). The iceoryx2 message types and their validating conversions to and from
-//! `knack-core` types arrive with the shared-memory issue; this crate holds nothing else yet.
-#![forbid(unsafe_code)]
+//! Four publish-subscribe topics per bus `NAME` (see [`bus`]): `rules` ([`RuleSetMessage`],
+//! latest kept for late joiners), `path` ([`PathChunk`]s of a tagged path, a whole path kept),
+//! `telemetry` ([`Telemetry`] every tick) and `heartbeat` ([`Heartbeat`] from the host).
+//! Every message converts to and from the core's types with full validation: a message that
+//! fails is rejected (and counted by the controller), never applied.
 
+pub mod assemble;
+pub mod bus;
+pub mod wire;
+
+pub use assemble::PathAssembler;
+pub use bus::{drain, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY};
 pub use knack_core as core;
+pub use wire::{
+    fault, Heartbeat, PathChunk, RuleSetMessage, Telemetry, WireError, WireRule, WireWaypoint,
+    CHUNK, FORMAT,
+};
+
+/// CLOCK_MONOTONIC now, nanoseconds: comparable between processes on one machine.
+pub fn monotonic_ns() -> u64 {
+    nix::time::clock_gettime(nix::time::ClockId::CLOCK_MONOTONIC)
+        .map(|t| t.tv_sec() as u64 * 1_000_000_000 + t.tv_nsec() as u64)
+        .unwrap_or(0)
+}

@@ -11,7 +11,7 @@ from .data import collate
 
 INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
 OUTPUTS = ["velocity_logits", "orientation_logits", "values"]
-FORMAT = "knack-rules/1"
+FORMAT = "knack-rules/2"
 
 
 def example(split, n=3):

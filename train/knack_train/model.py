@@ -1,7 +1,7 @@
 """The paper's network (REFERENCE.md), narrowed to train on two CPU cores.
 
-Structure as in the paper: a 1D-conv trajectory encoder (10 -> 64 -> 128 -> 64, kernel 3,
-ReLU, masked mean pooling); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
+Structure as in the paper: a 1D-conv trajectory encoder (14 -> 64 -> 128 -> 64, kernel 3,
+ReLU, masked mean pooling; see below for the channels and the pooling per segment class); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
 LayerNorm) fed with the Rust-computed sampling and grouping indices; concatenation; a shared
 MLP (-> 64 -> 16, dropout 0.1); per rule one 3-class head and one regression value.
 
@@ -14,13 +14,19 @@ centroids, 32 / 64 samples, radii 0.2 / 0.4) are the paper's.
 Input normalisation (dt and velocity z-scored with training statistics) and the de-normalisation
 of the regression targets are buffers inside the graph, so the ONNX model takes raw features.
 
-Added: three channels derived inside the graph from the 10-D features, z-scored like the others
-(13 channels into the first conv): log(dt), the speed |v|, and the lean z·v/|v| (the tool axis,
+Added: the Rust segmentation's corner flag as an 11th feature, and three channels derived inside
+the graph from the features, z-scored like the others (14 channels into the first conv): log(dt), the speed |v|, and the lean z·v/|v| (the tool axis,
 the cross product of the two 6D columns, along the direction of travel). The steady-state speed
 factor a velocity rule sets is a ratio of speeds: log(dt) makes it a shift and |v| removes the
 direction of travel. An orientation rule tilts the tool about z × t, so its angle shows as the
 lean's sine whatever the workpiece's pose and the stroke's direction; from the raw 6D columns
 the network would have to learn that invariance from data.
+
+Segment-length normalisation (the paper's suggestion): the conv output is mean-pooled three
+times, over all steps, over the corner steps and over the straight steps (by the corner flag),
+and the three 64-wide pools are concatenated. With one global mean a corner's slowdown is
+diluted by the straights around it in proportion to their lengths; per-class means make the
+velocity factor of a corner rule visible whatever the workpiece's proportions.
 """
 import torch
 from torch import nn
@@ -70,7 +76,7 @@ class CadEncoder(nn.Module):
 
 
 def derived(features):
-    """The 10 raw features plus log(dt), |v| and the lean z.v/|v|: [B, T, 13]."""
+    """The 11 raw features plus log(dt), |v| and the lean z.v/|v|: [B, T, 14]."""
     dt = features[..., 0:1].clamp(min=1e-6)
     v = features[..., 1:4]
     speed = torch.sqrt((v ** 2).sum(-1, keepdim=True))
@@ -79,13 +85,19 @@ def derived(features):
     return torch.cat([features, torch.log(dt), speed, lean], -1)
 
 
+CHANNELS = 14
+CORNER = 10  # the Rust segmentation's corner flag among the features
+
+
 class TrajectoryEncoder(nn.Module):
+    WIDTH = 3 * 64
+
     def __init__(self, mean, std):
-        """`mean`, `std`: the 13 channels' training statistics (see `derived`)."""
+        """`mean`, `std`: the 14 channels' training statistics (see `derived`)."""
         super().__init__()
         self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
-        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((13, 64), (64, 128), (128, 64))])
+        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((CHANNELS, 64), (64, 128), (128, 64))])
 
     def forward(self, features, mask):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each
@@ -94,7 +106,14 @@ class TrajectoryEncoder(nn.Module):
         h = ((derived(features) - self.mean) / self.std).transpose(1, 2) * m
         for conv in self.convs:
             h = torch.relu(conv(h)) * m
-        return h.sum(-1) / m.sum(-1).clamp(min=1.0)
+        corner = m * features[..., CORNER].unsqueeze(1)
+        return torch.cat([pool(h, m), pool(h, corner), pool(h, m - corner)], -1)
+
+
+def pool(h, weight):
+    """Masked mean over time: the segment-length normalisation (each class averaged over its
+    own steps, so short corners weigh as much as long straights)."""
+    return (h * weight).sum(-1) / weight.sum(-1).clamp(min=1.0)
 
 
 class RuleNet(nn.Module):
@@ -102,7 +121,7 @@ class RuleNet(nn.Module):
         super().__init__()
         self.trajectory = TrajectoryEncoder(feature_mean, feature_std)
         self.cad = CadEncoder()
-        self.shared = nn.Sequential(nn.Linear(64 + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU(), nn.Dropout(0.1))
+        self.shared = nn.Sequential(nn.Linear(TrajectoryEncoder.WIDTH + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU(), nn.Dropout(0.1))
         self.velocity_class = nn.Linear(16, 3)
         self.orientation_class = nn.Linear(16, 3)
         self.value = nn.Linear(16, 2)

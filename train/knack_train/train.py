@@ -32,9 +32,11 @@ def value_statistics(split):
 
 
 def feature_statistics(split, manifest):
-    """Training statistics of the 13 input channels: the manifest's (computed in Rust) for dt
-    and velocity, the 6D part left raw, and the derived channels measured here."""
-    extra = derived(torch.from_numpy(split.features))[:, 10:].numpy().astype(np.float64)
+    """Training statistics of the 14 input channels: the manifest's (computed in Rust) for dt
+    and velocity, the 6D part and the corner flag left raw, and the derived channels measured
+    here."""
+    width = split.features.shape[1]
+    extra = derived(torch.from_numpy(split.features))[:, width:].numpy().astype(np.float64)
     mean = list(manifest["feature_mean"]) + extra.mean(0).tolist()
     std = list(manifest["feature_std"]) + np.maximum(extra.std(0), 1e-9).tolist()
     return mean, std

@@ -26,7 +26,7 @@ use rayon::prelude::*;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 1;
+pub const GENERATOR_VERSION: u32 = 2;
 /// Longest simulated demonstration, seconds (the slowest rules on the longest paths).
 const MAX_DEMO_SECONDS: f64 = 20_000.0;
 

@@ -1,0 +1,137 @@
+//! `knack host`: publishes a tagged path and rules to a controller, keeps its heartbeat, can
+//! publish updated rules mid-run, and collects the controller's telemetry.
+
+use crate::realtime::now_ns;
+use knack_core::{RuleSet, Waypoint};
+use knack_shm::{drain, send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry, FORMAT};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// What the host feeds and for how long.
+#[derive(Clone, Debug)]
+pub struct Feed {
+    pub service: String,
+    pub path: Vec<Waypoint>,
+    pub rules: RuleSet,
+    /// Publish `.1` as the next rule set `.0` after the path was published.
+    pub update: Option<(Duration, RuleSet)>,
+    /// Stop once the controller reports the path done under the last rule set sent.
+    pub until_done: bool,
+    /// Stop after this long in any case.
+    pub timeout: Duration,
+}
+
+/// What came back.
+#[derive(Clone, Debug, Default)]
+pub struct Fed {
+    pub path_id: u64,
+    /// Every telemetry sample received, in order.
+    pub telemetry: Vec<Telemetry>,
+    /// Sequence, publication to first telemetry showing it (µs), per rule set sent.
+    pub round_trips: Vec<(u64, Option<f64>)>,
+    pub done: bool,
+}
+
+const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
+const POLL: Duration = Duration::from_millis(1);
+
+/// Feeds the controller on `feed.service` until done, timed out or `stop`.
+pub fn run(feed: &Feed, stop: &AtomicBool) -> anyhow::Result<Fed> {
+    let bus = Bus::open(&feed.service)?;
+    let rules_out = bus.rules_publisher()?;
+    let path_out = bus.path_publisher()?;
+    let heartbeat_out = bus.heartbeat_publisher()?;
+    let telemetry_in = bus.telemetry_subscriber()?;
+    let path = crate::io::to_path(std::path::Path::new("<path>"), &feed.path)?;
+    let mut fed = Fed {
+        path_id: path.fingerprint().max(1),
+        ..Fed::default()
+    };
+    let started = Instant::now();
+    let mut beat = 0u64;
+    let mut next_beat = started;
+    let mut pending: Vec<(u64, u64)> = Vec::new();
+    let publish = |sequence: u64, rules: &RuleSet, fed: &mut Fed, pending: &mut Vec<(u64, u64)>| {
+        let sent = now_ns();
+        fed.round_trips.push((sequence, None));
+        pending.push((sequence, sent));
+        send(&rules_out, RuleSetMessage::new(sequence, rules, sent))
+    };
+    send(&heartbeat_out, heartbeat(beat))?;
+    publish(1, &feed.rules, &mut fed, &mut pending)?;
+    for chunk in PathChunk::split(fed.path_id, &feed.path) {
+        send(&path_out, chunk)?;
+    }
+    let mut update = feed.update.clone();
+    let mut last_sequence = 1;
+    while started.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
+        if Instant::now() >= next_beat {
+            beat += 1;
+            send(&heartbeat_out, heartbeat(beat))?;
+            next_beat += HEARTBEAT_PERIOD;
+        }
+        if let Some((after, rules)) = update.take_if(|(after, _)| started.elapsed() >= *after) {
+            let _ = after;
+            last_sequence += 1;
+            publish(last_sequence, &rules, &mut fed, &mut pending)?;
+        }
+        drain(&telemetry_in, |t| {
+            pending.retain(|&(sequence, sent)| {
+                if t.rule_sequence == sequence {
+                    let rtt = now_ns().saturating_sub(sent) as f64 / 1000.0;
+                    if let Some(r) = fed.round_trips.iter_mut().find(|r| r.0 == sequence) {
+                        r.1 = Some(rtt);
+                    }
+                    false
+                } else {
+                    true
+                }
+            });
+            fed.done |= t.done == 1
+                && t.path_id == fed.path_id
+                && t.rule_sequence == last_sequence
+                && update.is_none();
+            fed.telemetry.push(t);
+        })?;
+        if feed.until_done && fed.done {
+            break;
+        }
+        std::thread::sleep(POLL);
+    }
+    Ok(fed)
+}
+
+fn heartbeat(sequence: u64) -> Heartbeat {
+    Heartbeat {
+        format: FORMAT,
+        reserved: 0,
+        sequence,
+    }
+}
+
+/// The telemetry of the run of path `path_id` (from its first tick), as a trajectory CSV:
+/// `t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke`.
+pub fn write_telemetry_csv(
+    file: &std::path::Path,
+    telemetry: &[Telemetry],
+    rate_hz: u32,
+) -> Result<(), crate::io::IoError> {
+    crate::io::write_atomically(file, |w| {
+        writeln!(w, "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke")?;
+        for s in telemetry.iter().filter(|s| s.path_id != 0) {
+            let [x, y, z] = s.position;
+            let [qw, qx, qy, qz] = s.orientation;
+            let [vx, vy, vz] = s.velocity;
+            let segment = ["straight", "corner", "none"]
+                .get(s.segment as usize)
+                .unwrap_or(&"none");
+            let t = s.tick as f64 / f64::from(rate_hz);
+            writeln!(
+                w,
+                "{t},{x},{y},{z},{qw},{qx},{qy},{qz},{vx},{vy},{vz},{},{segment},{}",
+                s.speed, s.stroke
+            )?;
+        }
+        Ok(())
+    })
+}

@@ -1,0 +1,213 @@
+//! The iceoryx2 services of one controller (`knack/NAME/...`) and the node that opens them.
+//!
+//! Each bus name gets its own iceoryx2 resource prefix, so two controllers (or two test runs)
+//! under different names share nothing, not even the node list that dead-node cleanup walks.
+
+use crate::wire::{Heartbeat, PathChunk, RuleSetMessage, Telemetry, CHUNK};
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
+use std::fmt::Debug;
+
+/// Most waypoints a published path may have (chunks of [`CHUNK`]).
+pub const PATH_CAPACITY: usize = 16_384;
+/// Chunks a full path takes: also the path service's history, so that a controller that
+/// (re)starts receives the latest whole path.
+pub const PATH_CHUNKS: usize = PATH_CAPACITY / CHUNK;
+/// Telemetry samples a subscriber can fall behind before the oldest are overwritten.
+pub const TELEMETRY_BUFFER: usize = 4096;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ShmError {
+    #[error("bus name {0:?}: use 1 to 40 characters of [A-Za-z0-9_-]")]
+    Name(String),
+    #[error("iceoryx2: {what}: {detail}")]
+    Iceoryx { what: String, detail: String },
+}
+
+fn iceoryx(what: impl Into<String>) -> impl FnOnce(&dyn Debug) -> ShmError {
+    let what = what.into();
+    move |e| ShmError::Iceoryx {
+        what,
+        detail: format!("{e:?}"),
+    }
+}
+
+/// A node on one bus.
+pub struct Bus {
+    node: Node<ipc::Service>,
+    name: String,
+    cleaned: usize,
+}
+
+pub type Pub<T> = Publisher<ipc::Service, T, ()>;
+pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
+
+/// What a topic keeps for late subscribers and how far a subscriber may fall behind.
+struct Topic {
+    name: &'static str,
+    history: usize,
+    buffer: usize,
+}
+
+const RULES: Topic = Topic {
+    name: "rules",
+    history: 1,
+    buffer: 8,
+};
+const PATH: Topic = Topic {
+    name: "path",
+    history: PATH_CHUNKS,
+    buffer: 2 * PATH_CHUNKS,
+};
+const TELEMETRY: Topic = Topic {
+    name: "telemetry",
+    history: 1,
+    buffer: TELEMETRY_BUFFER,
+};
+const HEARTBEAT: Topic = Topic {
+    name: "heartbeat",
+    history: 1,
+    buffer: 8,
+};
+
+impl Bus {
+    /// Opens the bus `name`, first removing what dead processes left on it.
+    pub fn open(name: &str) -> Result<Self, ShmError> {
+        let valid = !name.is_empty()
+            && name.len() <= 40
+            && name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if !valid {
+            return Err(ShmError::Name(name.into()));
+        }
+        let mut config = Config::default();
+        config.global.prefix = FileName::new(format!("knack_{name}_").as_bytes())
+            .map_err(|e| iceoryx("resource prefix")(&e))?;
+        let cleaned = clean_dead_nodes(&config)?;
+        let node = NodeBuilder::new()
+            .config(&config)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .map_err(|e| iceoryx("create node")(&e))?;
+        Ok(Self {
+            node,
+            name: name.into(),
+            cleaned,
+        })
+    }
+
+    /// Dead nodes whose resources were removed when this bus was opened.
+    pub fn cleaned(&self) -> usize {
+        self.cleaned
+    }
+
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn service<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic,
+    ) -> Result<PortFactory<ipc::Service, T, ()>, ShmError> {
+        let what = format!("service knack/{}/{}", self.name, topic.name);
+        let name: ServiceName = format!("knack/{}/{}", self.name, topic.name)
+            .as_str()
+            .try_into()
+            .map_err(|e| iceoryx(what.clone())(&e))?;
+        self.node
+            .service_builder(&name)
+            .publish_subscribe::<T>()
+            .history_size(topic.history)
+            .subscriber_max_buffer_size(topic.buffer)
+            .max_publishers(4)
+            .max_subscribers(8)
+            .max_nodes(16)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| iceoryx(what)(&e))
+    }
+
+    fn publisher<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic,
+    ) -> Result<Pub<T>, ShmError> {
+        self.service::<T>(topic)?
+            .publisher_builder()
+            .create()
+            .map_err(|e| iceoryx(format!("publisher {}", topic.name))(&e))
+    }
+
+    fn subscriber<T: Debug + ZeroCopySend + 'static>(
+        &self,
+        topic: &Topic,
+    ) -> Result<Sub<T>, ShmError> {
+        self.service::<T>(topic)?
+            .subscriber_builder()
+            .buffer_size(topic.buffer)
+            .create()
+            .map_err(|e| iceoryx(format!("subscriber {}", topic.name))(&e))
+    }
+
+    pub fn rules_publisher(&self) -> Result<Pub<RuleSetMessage>, ShmError> {
+        self.publisher(&RULES)
+    }
+    pub fn rules_subscriber(&self) -> Result<Sub<RuleSetMessage>, ShmError> {
+        self.subscriber(&RULES)
+    }
+    pub fn path_publisher(&self) -> Result<Pub<PathChunk>, ShmError> {
+        self.publisher(&PATH)
+    }
+    pub fn path_subscriber(&self) -> Result<Sub<PathChunk>, ShmError> {
+        self.subscriber(&PATH)
+    }
+    pub fn telemetry_publisher(&self) -> Result<Pub<Telemetry>, ShmError> {
+        self.publisher(&TELEMETRY)
+    }
+    pub fn telemetry_subscriber(&self) -> Result<Sub<Telemetry>, ShmError> {
+        self.subscriber(&TELEMETRY)
+    }
+    pub fn heartbeat_publisher(&self) -> Result<Pub<Heartbeat>, ShmError> {
+        self.publisher(&HEARTBEAT)
+    }
+    pub fn heartbeat_subscriber(&self) -> Result<Sub<Heartbeat>, ShmError> {
+        self.subscriber(&HEARTBEAT)
+    }
+}
+
+fn clean_dead_nodes(config: &Config) -> Result<usize, ShmError> {
+    let mut cleaned = 0;
+    Node::<ipc::Service>::list(config, |state| {
+        if let NodeState::Dead(view) = state {
+            if view.try_remove_stale_resources().is_ok() {
+                cleaned += 1;
+            }
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| iceoryx("list nodes")(&e))?;
+    Ok(cleaned)
+}
+
+/// Sends `value` (copied into a loaned sample).
+pub fn send<T: Debug + ZeroCopySend + Copy>(publisher: &Pub<T>, value: T) -> Result<(), ShmError> {
+    let sample = publisher.loan_uninit().map_err(|e| iceoryx("loan")(&e))?;
+    sample
+        .write_payload(value)
+        .send()
+        .map_err(|e| iceoryx("send")(&e))?;
+    Ok(())
+}
+
+/// Every sample waiting on `subscriber`, oldest first, handed to `f` by copy.
+pub fn drain<T: Debug + ZeroCopySend + Copy>(
+    subscriber: &Sub<T>,
+    mut f: impl FnMut(T),
+) -> Result<(), ShmError> {
+    while let Some(sample) = subscriber.receive().map_err(|e| iceoryx("receive")(&e))? {
+        f(*sample);
+    }
+    Ok(())
+}

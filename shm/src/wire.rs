@@ -1,0 +1,327 @@
+//! The messages on the wire: `#[repr(C)]`, self-contained, every field an integer or a float so
+//! that any bit pattern a hostile or broken sender leaves in shared memory is a value we can
+//! check rather than undefined behaviour. Each carries [`FORMAT`]; each type has an explicit
+//! iceoryx2 type name with the format in it, so a service created by another format refuses to
+//! open instead of misreading bytes.
+
+use iceoryx2::prelude::ZeroCopySend;
+use knack_core::{Output, Rule, RuleKind, RuleSet, SegmentClass, Target, Waypoint, MAX_RULES};
+
+/// Wire format version carried by every message.
+pub const FORMAT: u32 = 1;
+/// Waypoints per path chunk.
+pub const CHUNK: usize = 256;
+
+/// One rule. `kind`: 0 velocity scale, 1 orientation offset; `target`: 0 straight, 1 corner,
+/// 2 none (inactive).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::WireRule/1")]
+pub struct WireRule {
+    pub kind: u32,
+    pub target: u32,
+    pub value: f32,
+}
+
+/// A complete rule set with its sequence number (which the controller logs when it applies it).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::RuleSetMessage/1")]
+pub struct RuleSetMessage {
+    pub format: u32,
+    /// Rules used out of `rules`.
+    pub count: u32,
+    pub sequence: u64,
+    /// CLOCK_MONOTONIC at publication, ns (for latency measurement only).
+    pub sent_ns: u64,
+    pub rules: [WireRule; MAX_RULES],
+}
+
+/// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::WireWaypoint/1")]
+pub struct WireWaypoint {
+    pub position: [f32; 3],
+    pub orientation: [f32; 4],
+    pub stroke: u32,
+    pub segment: u32,
+}
+
+/// Chunk `index` of `chunks` of tagged path `path_id` (`total` waypoints in all).
+#[repr(C)]
+#[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
+#[type_name("knack::PathChunk/1")]
+pub struct PathChunk {
+    pub format: u32,
+    pub index: u32,
+    pub chunks: u32,
+    /// Waypoints used out of `waypoints`.
+    pub count: u32,
+    pub path_id: u64,
+    pub total: u32,
+    pub reserved: u32,
+    pub waypoints: [WireWaypoint; CHUNK],
+}
+
+/// Fault flags in [`Telemetry::faults`].
+pub mod fault {
+    /// No heartbeat from the host within the timeout; the last valid rules stay in force.
+    pub const HOST_LOST: u32 = 1;
+    /// No complete path has arrived yet; the controller idles.
+    pub const NO_PATH: u32 = 2;
+    /// At least one message was rejected (see [`super::Telemetry::rejected`]).
+    pub const REJECTED: u32 = 4;
+    /// This tick woke after the next deadline had already passed.
+    pub const OVERRUN: u32 = 8;
+}
+
+/// What the controller did this tick; published every tick.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::Telemetry/1")]
+pub struct Telemetry {
+    pub format: u32,
+    /// [`fault`] bits.
+    pub faults: u32,
+    /// Ticks of the loop since the controller started.
+    pub loop_tick: u64,
+    /// Ticks of the core controller since the current path's controller was made.
+    pub tick: u64,
+    /// Sequence of the rule set in force (0: none yet).
+    pub rule_sequence: u64,
+    /// Id of the path being run (0: none yet).
+    pub path_id: u64,
+    pub position: [f32; 3],
+    /// (w, x, y, z).
+    pub orientation: [f32; 4],
+    pub velocity: [f32; 3],
+    pub speed: f32,
+    pub stroke: u32,
+    /// 0 straight, 1 corner, 2 none (transit, done or idle).
+    pub segment: u32,
+    pub rules_acted: u32,
+    pub done: u32,
+    /// Messages rejected since start.
+    pub rejected: u32,
+    /// Angle between the tool axis and the untilted reference's, rad.
+    pub tilt: f32,
+}
+
+/// Liveness of the host, published periodically.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::Heartbeat/1")]
+pub struct Heartbeat {
+    pub format: u32,
+    pub reserved: u32,
+    pub sequence: u64,
+}
+
+/// Why a message was rejected.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum WireError {
+    #[error("format {got}, this build speaks {FORMAT}")]
+    Format { got: u32 },
+    #[error("{what} count {count} exceeds {max}")]
+    Count {
+        what: &'static str,
+        count: u32,
+        max: usize,
+    },
+    #[error("rule {index}: unknown kind code {code}")]
+    Kind { index: usize, code: u32 },
+    #[error("rule {index}: unknown target code {code}")]
+    Target { index: usize, code: u32 },
+    #[error("{0}")]
+    Rule(knack_core::RuleError),
+    #[error("waypoint {index}: unknown segment code {code}")]
+    Segment { index: usize, code: u32 },
+    #[error("waypoint {index}: stroke {stroke} exceeds 65535")]
+    Stroke { index: usize, stroke: u32 },
+    #[error("{0}")]
+    Path(knack_core::PathError),
+    #[error("path {path_id}: chunk {index} of {chunks} is out of order or inconsistent")]
+    Chunk {
+        path_id: u64,
+        index: u32,
+        chunks: u32,
+    },
+    #[error("path {path_id}: {got} waypoints, header says {total}")]
+    Total {
+        path_id: u64,
+        got: usize,
+        total: u32,
+    },
+}
+
+fn check_format(format: u32) -> Result<(), WireError> {
+    if format == FORMAT {
+        Ok(())
+    } else {
+        Err(WireError::Format { got: format })
+    }
+}
+
+fn kind_code(kind: RuleKind) -> u32 {
+    match kind {
+        RuleKind::VelocityScale => 0,
+        RuleKind::OrientationOffset => 1,
+    }
+}
+
+fn target_code(target: Target) -> u32 {
+    match target {
+        Target::Straight => 0,
+        Target::Corner => 1,
+        Target::None => 2,
+    }
+}
+
+fn segment_code(segment: Option<SegmentClass>) -> u32 {
+    match segment {
+        Some(SegmentClass::Straight) => 0,
+        Some(SegmentClass::Corner) => 1,
+        None => 2,
+    }
+}
+
+impl RuleSetMessage {
+    /// The message for `rules` (at most [`MAX_RULES`], which a `RuleSet` guarantees).
+    pub fn new(sequence: u64, rules: &RuleSet, sent_ns: u64) -> Self {
+        let mut m = Self {
+            format: FORMAT,
+            count: rules.rules().len() as u32,
+            sequence,
+            sent_ns,
+            ..Self::default()
+        };
+        for (slot, r) in m.rules.iter_mut().zip(rules.rules()) {
+            *slot = WireRule {
+                kind: kind_code(r.kind),
+                target: target_code(r.target),
+                value: r.value,
+            };
+        }
+        m
+    }
+
+    /// The rule set, validated as a whole: format, count, codes, finite in-range values.
+    pub fn rule_set(&self) -> Result<RuleSet, WireError> {
+        check_format(self.format)?;
+        let count = self.count as usize;
+        let wire = self.rules.get(..count).ok_or(WireError::Count {
+            what: "rule",
+            count: self.count,
+            max: MAX_RULES,
+        })?;
+        let mut rules = heapless::Vec::<Rule, MAX_RULES>::new();
+        for (index, w) in wire.iter().enumerate() {
+            let kind = match w.kind {
+                0 => RuleKind::VelocityScale,
+                1 => RuleKind::OrientationOffset,
+                code => return Err(WireError::Kind { index, code }),
+            };
+            let target = match w.target {
+                0 => Target::Straight,
+                1 => Target::Corner,
+                2 => Target::None,
+                code => return Err(WireError::Target { index, code }),
+            };
+            // Cannot overflow: `wire` has at most MAX_RULES entries.
+            let _ = rules.push(Rule {
+                kind,
+                target,
+                value: w.value,
+            });
+        }
+        RuleSet::new(&rules).map_err(WireError::Rule)
+    }
+}
+
+impl WireWaypoint {
+    pub fn new(w: &Waypoint) -> Self {
+        let q = w.orientation.quaternion();
+        Self {
+            position: [w.position.x, w.position.y, w.position.z],
+            orientation: [q.w, q.i, q.j, q.k],
+            stroke: u32::from(w.stroke),
+            segment: segment_code(Some(w.segment)),
+        }
+    }
+
+    /// The waypoint, with its codes checked (the path checks the numbers as it takes it).
+    pub fn waypoint(&self, index: usize) -> Result<Waypoint, WireError> {
+        let segment = match self.segment {
+            0 => SegmentClass::Straight,
+            1 => SegmentClass::Corner,
+            code => return Err(WireError::Segment { index, code }),
+        };
+        let stroke = u16::try_from(self.stroke).map_err(|_| WireError::Stroke {
+            index,
+            stroke: self.stroke,
+        })?;
+        let [w, x, y, z] = self.orientation;
+        Ok(Waypoint {
+            position: knack_core::Vec3::new(self.position[0], self.position[1], self.position[2]),
+            // Not renormalised here: the path refuses a quaternion whose norm is off 1.
+            orientation: knack_core::Quat::new_unchecked(nalgebra::Quaternion::new(w, x, y, z)),
+            stroke,
+            segment,
+        })
+    }
+}
+
+impl PathChunk {
+    /// The chunks of `waypoints` as path `path_id`.
+    pub fn split(path_id: u64, waypoints: &[Waypoint]) -> Vec<PathChunk> {
+        let chunks = waypoints.len().div_ceil(CHUNK).max(1);
+        (0..chunks)
+            .map(|index| {
+                let part = waypoints
+                    .get(index * CHUNK..((index + 1) * CHUNK).min(waypoints.len()))
+                    .unwrap_or(&[]);
+                let mut c = PathChunk {
+                    format: FORMAT,
+                    index: index as u32,
+                    chunks: chunks as u32,
+                    count: part.len() as u32,
+                    path_id,
+                    total: waypoints.len() as u32,
+                    reserved: 0,
+                    waypoints: [WireWaypoint::default(); CHUNK],
+                };
+                for (slot, w) in c.waypoints.iter_mut().zip(part) {
+                    *slot = WireWaypoint::new(w);
+                }
+                c
+            })
+            .collect()
+    }
+}
+
+impl Telemetry {
+    /// Telemetry for one tick of the core (`output`) or of an idle loop (`None`).
+    pub fn new(loop_tick: u64, output: Option<&Output>) -> Self {
+        let mut t = Self {
+            format: FORMAT,
+            loop_tick,
+            segment: 2,
+            ..Self::default()
+        };
+        if let Some(o) = output {
+            let q = o.pose.orientation.quaternion();
+            t.tick = o.tick;
+            t.position = [o.pose.position.x, o.pose.position.y, o.pose.position.z];
+            t.orientation = [q.w, q.i, q.j, q.k];
+            t.velocity = [o.velocity.x, o.velocity.y, o.velocity.z];
+            t.speed = o.speed;
+            t.stroke = u32::from(o.stroke);
+            t.segment = segment_code(o.segment);
+            t.rules_acted = u32::from(o.rules_acted.bits());
+            t.done = u32::from(o.done);
+            t.tilt = knack_core::angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
+        }
+        t
+    }
+}

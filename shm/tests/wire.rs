@@ -1,0 +1,161 @@
+//! Conversions between wire messages and core types: round trips, and every kind of bad message
+//! rejected with its reason.
+
+use knack_core::{Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
+use knack_shm::{PathAssembler, PathChunk, RuleSetMessage, WireError, CHUNK, FORMAT};
+
+fn rules() -> RuleSet {
+    RuleSet::new(&[
+        Rule {
+            kind: RuleKind::VelocityScale,
+            target: Target::Corner,
+            value: 0.5,
+        },
+        Rule {
+            kind: RuleKind::OrientationOffset,
+            target: Target::Straight,
+            value: -0.3,
+        },
+    ])
+    .expect("valid rules")
+}
+
+fn line(n: usize) -> Vec<Waypoint> {
+    (0..n)
+        .map(|i| Waypoint {
+            position: Vec3::new(i as f32 * 0.002, 0.0, 0.15),
+            orientation: Quat::identity(),
+            stroke: (i / 300) as u16,
+            segment: if i % 50 < 5 {
+                SegmentClass::Corner
+            } else {
+                SegmentClass::Straight
+            },
+        })
+        .collect()
+}
+
+#[test]
+fn a_rule_set_round_trips() {
+    let m = RuleSetMessage::new(7, &rules(), 123);
+    assert_eq!((m.format, m.count, m.sequence), (FORMAT, 2, 7));
+    assert_eq!(m.rule_set().expect("valid").rules(), rules().rules());
+}
+
+#[test]
+fn bad_rule_messages_are_rejected_with_their_reason() {
+    let good = RuleSetMessage::new(1, &rules(), 0);
+    let mut m = good;
+    m.rules[0].value = f32::NAN;
+    assert!(matches!(
+        m.rule_set(),
+        Err(WireError::Rule(knack_core::RuleError::NotFinite {
+            index: 0,
+            ..
+        }))
+    ));
+    let mut m = good;
+    m.rules[1].value = 2.0;
+    assert!(matches!(
+        m.rule_set(),
+        Err(WireError::Rule(knack_core::RuleError::OutOfRange {
+            index: 1,
+            ..
+        }))
+    ));
+    let mut m = good;
+    m.rules[1].kind = 9;
+    assert_eq!(
+        m.rule_set().err(),
+        Some(WireError::Kind { index: 1, code: 9 })
+    );
+    let mut m = good;
+    m.rules[0].target = 3;
+    assert_eq!(
+        m.rule_set().err(),
+        Some(WireError::Target { index: 0, code: 3 })
+    );
+    let mut m = good;
+    m.count = 9;
+    assert!(matches!(
+        m.rule_set(),
+        Err(WireError::Count { count: 9, .. })
+    ));
+    let mut m = good;
+    m.format = 2;
+    assert_eq!(m.rule_set().err(), Some(WireError::Format { got: 2 }));
+    assert!(m.rule_set().unwrap_err().to_string().contains("format 2"));
+}
+
+#[test]
+fn a_long_path_round_trips_through_chunks() {
+    let path = line(3 * CHUNK + 17);
+    let chunks = PathChunk::split(5, &path);
+    assert_eq!(chunks.len(), 4);
+    let mut a = PathAssembler::<4096>::default();
+    for c in &chunks[..3] {
+        assert_eq!(a.push(c), Ok(None));
+    }
+    assert_eq!(a.push(&chunks[3]), Ok(Some(5)));
+    let got: Vec<Waypoint> = a.path().waypoints().copied().collect();
+    assert_eq!(got, path);
+}
+
+#[test]
+fn a_bad_chunk_discards_the_partial_path_and_keeps_the_last_good_one() {
+    let mut a = PathAssembler::<4096>::default();
+    for c in PathChunk::split(1, &line(100)) {
+        a.push(&c).expect("valid");
+    }
+    let before = a.path().fingerprint();
+    let chunks = PathChunk::split(2, &line(2 * CHUNK));
+    // Out of order: chunk 1 before chunk 0.
+    assert!(matches!(
+        a.push(&chunks[1]),
+        Err(WireError::Chunk {
+            path_id: 2,
+            index: 1,
+            ..
+        })
+    ));
+    // A NaN waypoint.
+    let mut bad = chunks[0];
+    bad.waypoints[3].position[1] = f32::NAN;
+    assert_eq!(
+        a.push(&bad),
+        Err(WireError::Path(knack_core::PathError::NotFinite {
+            index: 3
+        }))
+    );
+    assert_eq!(
+        a.push(&chunks[1])
+            .map_err(|e| matches!(e, WireError::Chunk { .. })),
+        Err(true)
+    );
+    // A lying header, a hostile count, an unknown segment code, an unnormalised quaternion.
+    let mut lie = chunks[0];
+    lie.total = 100_000;
+    assert!(a.push(&lie).is_err());
+    let mut huge = chunks[0];
+    huge.count = u32::MAX;
+    assert!(matches!(a.push(&huge), Err(WireError::Count { .. })));
+    let mut code = chunks[0];
+    code.waypoints[0].segment = 7;
+    assert_eq!(a.push(&code), Err(WireError::Segment { index: 0, code: 7 }));
+    let mut q = chunks[0];
+    q.waypoints[2].orientation = [2.0, 0.0, 0.0, 0.0];
+    assert_eq!(
+        a.push(&q),
+        Err(WireError::Path(knack_core::PathError::NotUnitQuaternion {
+            index: 2
+        }))
+    );
+    assert_eq!(
+        a.path().fingerprint(),
+        before,
+        "the path in force is untouched"
+    );
+    // Then the whole path in order is accepted.
+    assert_eq!(a.push(&chunks[0]), Ok(None));
+    assert_eq!(a.push(&chunks[1]), Ok(Some(2)));
+}
