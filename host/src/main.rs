@@ -451,6 +451,11 @@ fn run(cli: Cli) -> Result<()> {
                 fed.done,
                 trips.join(", ")
             );
+            anyhow::ensure!(
+                !fed.controller_lost,
+                "the controller went silent for {:?}",
+                live::host::CONTROLLER_SILENCE
+            );
             anyhow::ensure!(fed.done, "the controller did not finish the path");
             Ok(())
         }

@@ -201,6 +201,15 @@ pub fn send<T: Debug + ZeroCopySend + Copy>(publisher: &Pub<T>, value: T) -> Res
     Ok(())
 }
 
+/// Connects `publisher` to subscribers that appeared since its last send, which is when it
+/// hands them its history (a restarted controller gets the latest rules and path this way).
+pub fn refresh<T: Debug + ZeroCopySend>(publisher: &Pub<T>) -> Result<(), ShmError> {
+    use iceoryx2::port::update_connections::UpdateConnections;
+    publisher
+        .update_connections()
+        .map_err(|e| iceoryx("update connections")(&e))
+}
+
 /// Every sample waiting on `subscriber`, oldest first, handed to `f` by copy.
 pub fn drain<T: Debug + ZeroCopySend + Copy>(
     subscriber: &Sub<T>,

@@ -12,7 +12,7 @@ pub mod bus;
 pub mod wire;
 
 pub use assemble::PathAssembler;
-pub use bus::{drain, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY};
+pub use bus::{drain, refresh, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY};
 pub use knack_core as core;
 pub use wire::{
     fault, Heartbeat, PathChunk, RuleSetMessage, Telemetry, WireError, WireRule, WireWaypoint,

@@ -3,7 +3,9 @@
 
 use crate::realtime::now_ns;
 use knack_core::{RuleSet, Waypoint};
-use knack_shm::{drain, send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry, FORMAT};
+use knack_shm::{
+    drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry, FORMAT,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -30,10 +32,14 @@ pub struct Fed {
     /// Sequence, publication to first telemetry showing it (µs), per rule set sent.
     pub round_trips: Vec<(u64, Option<f64>)>,
     pub done: bool,
+    /// Telemetry stopped for [`CONTROLLER_SILENCE`] after it had started.
+    pub controller_lost: bool,
 }
 
 const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
 const POLL: Duration = Duration::from_millis(1);
+/// Silence after which the host gives up on a controller it had heard.
+pub const CONTROLLER_SILENCE: Duration = Duration::from_secs(2);
 
 /// Feeds the controller on `feed.service` until done, timed out or `stop`.
 pub fn run(feed: &Feed, stop: &AtomicBool) -> anyhow::Result<Fed> {
@@ -64,7 +70,10 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> anyhow::Result<Fed> {
     }
     let mut update = feed.update.clone();
     let mut last_sequence = 1;
+    let mut heard = None;
     while started.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
+        refresh(&rules_out)?;
+        refresh(&path_out)?;
         if Instant::now() >= next_beat {
             beat += 1;
             send(&heartbeat_out, heartbeat(beat))?;
@@ -92,7 +101,12 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> anyhow::Result<Fed> {
                 && t.rule_sequence == last_sequence
                 && update.is_none();
             fed.telemetry.push(t);
+            heard = Some(Instant::now());
         })?;
+        if heard.is_some_and(|h| h.elapsed() > CONTROLLER_SILENCE) {
+            fed.controller_lost = true;
+            break;
+        }
         if feed.until_done && fed.done {
             break;
         }
