@@ -34,9 +34,9 @@ pub const TRUE_RULES: [Rule; 2] = [
 ];
 /// Workpiece seeds of the demonstration and of the new part.
 const SEEDS: (u64, u64) = (3, 3);
-/// The new part's path is cut after the stroke that reaches this length, metres, so that the
-/// live run lasts tens of seconds at 1 kHz in real time.
-const LIVE_PATH_M: f32 = 1.0;
+/// The new part's path is cut where it reaches this length, metres, so that the live run
+/// lasts about half a minute at 1 kHz in real time.
+const LIVE_PATH_M: f32 = 1.3;
 
 /// The bundled model (committed in `models/`).
 pub fn bundled_model() -> PathBuf {
@@ -132,7 +132,7 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     host::write_telemetry_csv(&out.join("window_live.csv"), &fed.telemetry, params.rate_hz)?;
     crate::plot::speed_and_tilt(
         &out.join("transfer.png"),
-        "window: live over shared memory (black), truth (red), nominal (blue)",
+        "window: live over shared memory (black), truth (blue), nominal (red)",
         &[("live", &live), ("truth", &ground), ("nominal", &nominal)],
     )?;
     crate::plot::speed_and_tilt(
@@ -185,15 +185,18 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The waypoints of the first strokes, up to the one that brings the length to `metres`.
+/// The path's start, cut where its length reaches `metres` (mid-stroke if need be).
 fn first_strokes(path: &[Waypoint], metres: f32) -> Vec<Waypoint> {
     let mut length = 0.0;
     let mut out: Vec<Waypoint> = Vec::new();
     for w in path {
-        match out.last() {
-            Some(last) if last.stroke != w.stroke && length >= metres => break,
-            Some(last) if last.stroke == w.stroke => length += (w.position - last.position).norm(),
-            _ => {}
+        if let Some(last) = out.last() {
+            if last.stroke == w.stroke {
+                length += (w.position - last.position).norm();
+            }
+        }
+        if length > metres {
+            break;
         }
         out.push(*w);
     }
