@@ -55,3 +55,10 @@ train/.venv/bin/python -m knack_train.train --data "$smoke/data" --out "$smoke/m
 $knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test > "$smoke/rust.json"
 train/.venv/bin/python -m knack_train.compare "$smoke/model/smoke.metrics.json" "$smoke/rust.json"
 echo "smoke: 1 passed, 0 failed"
+
+step "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
+$knack demo --out "$smoke/demo"
+for f in demo_lshape.csv window_path.csv window_live.csv record.json transfer.png demonstration.png; do
+  test -s "$smoke/demo/$f" || { echo "demo: $f missing"; exit 1; }
+done
+echo "demo: 1 passed, 0 failed"

@@ -123,7 +123,7 @@ fn loop_path() -> Vec<Waypoint> {
             let ((x0, y0), (x1, y1)) = (w[0], w[1]);
             for i in 0..200 {
                 let u = i as f32 / 200.0;
-                let near = i < 7 || i > 193;
+                let near = !(7..=193).contains(&i);
                 out.push(Waypoint {
                     position: Vec3::new(x0 + (x1 - x0) * u, y0 + (y1 - y0) * u, 0.15),
                     orientation: Quat::identity(),
