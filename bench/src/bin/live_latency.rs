@@ -43,7 +43,15 @@ fn main() -> Result<()> {
     let beat_out = bus.heartbeat_publisher()?;
     let telemetry = bus.telemetry_subscriber()?;
     let child = Command::new(&exe)
-        .args(["controller", "--rate-hz", "1000", "--cpu", "1", "--service", &bus_name])
+        .args([
+            "controller",
+            "--rate-hz",
+            "1000",
+            "--cpu",
+            "1",
+            "--service",
+            &bus_name,
+        ])
         .args(["--ticks", &(ticks + 2000).to_string()])
         .stdout(Stdio::piped())
         .spawn()
@@ -52,8 +60,16 @@ fn main() -> Result<()> {
         send(&path_out, chunk)?;
     }
     let sets = [
-        RuleSet::new(&[Rule { kind: RuleKind::VelocityScale, target: Target::Corner, value: 0.5 }])?,
-        RuleSet::new(&[Rule { kind: RuleKind::OrientationOffset, target: Target::Straight, value: 0.3 }])?,
+        RuleSet::new(&[Rule {
+            kind: RuleKind::VelocityScale,
+            target: Target::Corner,
+            value: 0.5,
+        }])?,
+        RuleSet::new(&[Rule {
+            kind: RuleKind::OrientationOffset,
+            target: Target::Straight,
+            value: 0.3,
+        }])?,
     ];
     let started = Instant::now();
     let mut round_trips = Vec::new();
@@ -64,10 +80,20 @@ fn main() -> Result<()> {
         refresh(&rules_out)?;
         refresh(&path_out)?;
         beat += 1;
-        send(&beat_out, Heartbeat { format: FORMAT, reserved: 0, sequence: beat })?;
+        send(
+            &beat_out,
+            Heartbeat {
+                format: FORMAT,
+                reserved: 0,
+                sequence: beat,
+            },
+        )?;
         sequence += 1;
         let sent = now_ns();
-        send(&rules_out, RuleSetMessage::new(sequence, &sets[(sequence % 2) as usize], sent))?;
+        send(
+            &rules_out,
+            RuleSetMessage::new(sequence, &sets[(sequence % 2) as usize], sent),
+        )?;
         let mut seen = None;
         let deadline = Instant::now() + Duration::from_millis(50);
         while seen.is_none() && Instant::now() < deadline {
@@ -82,15 +108,26 @@ fn main() -> Result<()> {
         }
         // 20 ms plus a pseudo-random part of a tick, so that publications fall at every phase
         // of the controller's period rather than locking onto one.
-        phase = phase.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        phase = phase
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         std::thread::sleep(Duration::from_micros(20_000 + (phase >> 33) % 1000));
     }
     let out = child.wait_with_output()?;
-    ensure!(out.status.success(), "controller exited with {}", out.status);
+    ensure!(
+        out.status.success(),
+        "controller exited with {}",
+        out.status
+    );
     let report: knack_host::live::controller::Report = serde_json::from_slice(&out.stdout)?;
-    println!("real-time setup (controller): {}", report.realtime.join("; "));
+    println!(
+        "real-time setup (controller): {}",
+        report.realtime.join("; ")
+    );
     let j = &report.jitter;
-    println!("wake-up jitter over {seconds} s at 1 kHz (us):   p50    p99  p99.9     max  overruns");
+    println!(
+        "wake-up jitter over {seconds} s at 1 kHz (us):   p50    p99  p99.9     max  overruns"
+    );
     println!(
         "  bare absolute-sleep loop              {:>6.0} {:>6.0} {:>6.0} {:>7.0} {:>9}",
         bare.p50_us, bare.p99_us, bare.p999_us, bare.max_us, bare.overruns
@@ -99,7 +136,10 @@ fn main() -> Result<()> {
         "  knack controller (shm, telemetry)     {:>6.0} {:>6.0} {:>6.0} {:>7.0} {:>9}",
         j.p50_us, j.p99_us, j.p999_us, j.max_us, j.overruns
     );
-    println!("  controller p99 minus bare p99: {:+.0} us", j.p99_us - bare.p99_us);
+    println!(
+        "  controller p99 minus bare p99: {:+.0} us",
+        j.p99_us - bare.p99_us
+    );
     let apply = stats(&report.update_latency_us);
     let rtt = stats(&round_trips);
     println!("rule update, publish -> applied in the loop (us): median {:.0}, p99 {:.0}, max {:.0} ({} updates)", apply.0, apply.1, apply.2, report.update_latency_us.len());
@@ -110,7 +150,11 @@ fn main() -> Result<()> {
 fn stats(v: &[f64]) -> (f64, f64, f64) {
     let mut v = v.to_vec();
     v.sort_by(f64::total_cmp);
-    let at = |q: f64| v.get(((v.len() as f64 - 1.0) * q).round() as usize).copied().unwrap_or(f64::NAN);
+    let at = |q: f64| {
+        v.get(((v.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
     (at(0.5), at(0.99), v.last().copied().unwrap_or(f64::NAN))
 }
 
@@ -128,7 +172,11 @@ fn loop_path() -> Vec<Waypoint> {
                     position: Vec3::new(x0 + (x1 - x0) * u, y0 + (y1 - y0) * u, 0.15),
                     orientation: Quat::identity(),
                     stroke,
-                    segment: if near { SegmentClass::Corner } else { SegmentClass::Straight },
+                    segment: if near {
+                        SegmentClass::Corner
+                    } else {
+                        SegmentClass::Straight
+                    },
                 });
             }
         }
