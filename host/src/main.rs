@@ -10,6 +10,8 @@ use knack_host::simulate::simulate;
 use knack_host::workpiece::{workpiece, Family};
 use knack_host::{dataset, features, live, mesh, metrics, transfer};
 
+mod demo;
+
 /// Seed of the point cloud sampled from a CAD mesh at inference.
 const CLOUD_SEED: u64 = 0;
 use std::path::PathBuf;
@@ -157,7 +159,7 @@ enum Command {
         /// Directory for the demo's files and plots.
         #[arg(long, default_value = "out/demo")]
         out: PathBuf,
-        #[arg(long, default_value_os_t = knack_host::live::demo::bundled_model())]
+        #[arg(long, default_value_os_t = demo::bundled_model())]
         model: PathBuf,
     },
     /// The fixed-rate controller process: runs what the host publishes on bus `--service`;
@@ -341,7 +343,7 @@ fn run(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
-        Command::Demo { out, model } => knack_host::live::demo::run(&out, &model),
+        Command::Demo { out, model } => demo::run(&out, &model),
         Command::Controller {
             rate_hz,
             service,

@@ -71,7 +71,7 @@ pub fn run(
     settings: &Settings,
     stop: &Arc<AtomicBool>,
     record: &mut Record,
-) -> anyhow::Result<Report> {
+) -> Result<Report, super::LiveError> {
     let bus = Bus::open(&settings.service)?;
     let rules_in = bus.rules_subscriber()?;
     let path_in = bus.path_subscriber()?;

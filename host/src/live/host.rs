@@ -42,7 +42,7 @@ const POLL: Duration = Duration::from_millis(1);
 pub const CONTROLLER_SILENCE: Duration = Duration::from_secs(2);
 
 /// Feeds the controller on `feed.service` until done, timed out or `stop`.
-pub fn run(feed: &Feed, stop: &AtomicBool) -> anyhow::Result<Fed> {
+pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, super::LiveError> {
     let bus = Bus::open(&feed.service)?;
     let rules_out = bus.rules_publisher()?;
     let path_out = bus.path_publisher()?;

@@ -3,17 +3,17 @@
 //! controller process started, the rules and the path streamed to it over shared memory, the
 //! refined run compared with the truth, and the controller's record replayed offline.
 
-use super::controller::Report;
-use super::host::{self, Feed};
-use super::record::Record;
-use crate::infer::RuleModel;
-use crate::segment::Segmenter;
-use crate::simulate::simulate;
-use crate::transfer::{fidelity, profile, profile_of, samples};
-use crate::workpiece::{workpiece, Family};
-use crate::{features, io, mesh};
 use anyhow::{ensure, Context, Result};
 use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target, Vec3, Waypoint};
+use knack_host::infer::RuleModel;
+use knack_host::live::controller::Report;
+use knack_host::live::host::{self, Feed};
+use knack_host::live::record::Record;
+use knack_host::segment::Segmenter;
+use knack_host::simulate::simulate;
+use knack_host::transfer::{fidelity, profile, profile_of, samples};
+use knack_host::workpiece::{workpiece, Family};
+use knack_host::{features, io, mesh};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
@@ -130,12 +130,12 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     let nominal = simulate(&*tagged, &RuleSet::empty(), params, 3600.0)?;
     let (speed_rmse, tilt_rmse) = fidelity(&telemetry, &profile(&ground));
     host::write_telemetry_csv(&out.join("window_live.csv"), &fed.telemetry, params.rate_hz)?;
-    crate::plot::speed_and_tilt(
+    knack_host::plot::speed_and_tilt(
         &out.join("transfer.png"),
         "window: live over shared memory (black), truth (blue), nominal (red)",
         &[("live", &live), ("truth", &ground), ("nominal", &nominal)],
     )?;
-    crate::plot::speed_and_tilt(
+    knack_host::plot::speed_and_tilt(
         &out.join("demonstration.png"),
         "L-shape demonstration (true rules)",
         &[("demonstration", &demo)],
