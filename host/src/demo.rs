@@ -14,6 +14,7 @@ use knack_host::simulate::simulate;
 use knack_host::transfer::{fidelity, profile, profile_of, samples};
 use knack_host::workpiece::{workpiece, Family};
 use knack_host::{features, io, mesh};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
@@ -59,10 +60,10 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     let demo_features = features::features(&features::resample(samples(&demo, params.rate_hz)));
     let inferred = model.infer(&demo_features, &cloud)?;
     let rules = RuleSet::new(&inferred.rules)?;
-    std::fs::write(
-        out.join("inferred_rules.json"),
-        io::rules_to_json(&inferred.rules, Some(&inferred.confidence)),
-    )?;
+    let json = io::rules_to_json(&inferred.rules, Some(&inferred.confidence));
+    io::write_atomically(&out.join("inferred_rules.json"), |w| {
+        w.write_all(json.as_bytes())
+    })?;
 
     let part = workpiece(Family::Window, SEEDS.1);
     mesh::write_obj(&out.join("window.obj"), &part.mesh)?;
