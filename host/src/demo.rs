@@ -14,7 +14,6 @@ use knack_host::simulate::simulate;
 use knack_host::transfer::{fidelity, profile, profile_of, samples};
 use knack_host::workpiece::{workpiece, Family};
 use knack_host::{features, io, mesh};
-use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
