@@ -1,6 +1,7 @@
 //! `knack generate`'s files: byte-identical for any thread count, and complete.
 
 use knack_host::dataset::{generate, Spec};
+use knack_host::features::FEATURES;
 use knack_host::workpiece::Family;
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzReader;
@@ -39,7 +40,7 @@ fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
     let vclass: Array1<i64> = npz.by_name("velocity_class").unwrap();
     let points: Array3<f32> = npz.by_name("points").unwrap();
     let groups: Array3<i32> = npz.by_name("sa1_groups").unwrap();
-    assert_eq!(features.ncols(), 10);
+    assert_eq!(features.ncols(), FEATURES);
     assert_eq!(offsets.len(), object.len() + 1);
     assert_eq!(*offsets.last().unwrap() as usize, features.nrows());
     assert_eq!(object.len(), 24, "8 of 10 objects, 3 demonstrations each");
@@ -49,6 +50,7 @@ fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
     assert!(features.iter().all(|v| v.is_finite()));
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(a.path().join("manifest.json")).unwrap()).unwrap();
-    assert_eq!(manifest["shapes"]["train"]["features"][1], 10);
-    assert_eq!(manifest["feature_std"].as_array().unwrap().len(), 10);
+    assert_eq!(manifest["shapes"]["train"]["features"][1], FEATURES);
+    assert_eq!(manifest["feature_std"].as_array().unwrap().len(), FEATURES);
+    assert_eq!(manifest["features"][FEATURES - 1], "corner");
 }
