@@ -167,7 +167,8 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     println!("controller real-time setup: {}", report.realtime.join("; "));
     if let Some(rtt) = fed.round_trips.first().and_then(|r| r.1) {
         println!(
-            "rules published -> seen in telemetry: {rtt:.0} us; rejected messages: {}",
+            "first rules published -> seen in telemetry: {:.1} ms (includes connecting; steady-state figures in BENCHMARKS.md); rejected messages: {}",
+            rtt / 1000.0,
             report.rejected
         );
     }

@@ -79,8 +79,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, super::LiveError> {
             send(&heartbeat_out, heartbeat(beat))?;
             next_beat += HEARTBEAT_PERIOD;
         }
-        if let Some((after, rules)) = update.take_if(|(after, _)| started.elapsed() >= *after) {
-            let _ = after;
+        if let Some((_, rules)) = update.take_if(|(after, _)| started.elapsed() >= *after) {
             last_sequence += 1;
             publish(last_sequence, &rules, &mut fed, &mut pending)?;
         }
