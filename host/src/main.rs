@@ -230,6 +230,15 @@ enum Command {
     },
 }
 
+/// A flag that SIGTERM or SIGINT sets (the live processes finish their tick and report).
+fn stop_on_signals() -> Result<std::sync::Arc<std::sync::atomic::AtomicBool>> {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
+        signal_hook::flag::register(signal, stop.clone())?;
+    }
+    Ok(stop)
+}
+
 fn main() -> ExitCode {
     match run(Cli::parse()) {
         Ok(()) => ExitCode::SUCCESS,
@@ -353,10 +362,7 @@ fn run(cli: Cli) -> Result<()> {
             priority,
             record,
         } => {
-            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-            for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-                signal_hook::flag::register(signal, stop.clone())?;
-            }
+            let stop = stop_on_signals()?;
             let params = ControlParams {
                 rate_hz,
                 ..ControlParams::default()
@@ -424,10 +430,7 @@ fn run(cli: Cli) -> Result<()> {
                 timeout: std::time::Duration::try_from_secs_f64(timeout)
                     .context("--timeout must be a non-negative number of seconds")?,
             };
-            let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-            for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
-                signal_hook::flag::register(signal, stop.clone())?;
-            }
+            let stop = stop_on_signals()?;
             let fed = live::host::run(&feed, &stop)?;
             if let Some(out) = out {
                 live::host::write_telemetry_csv(
