@@ -14,7 +14,7 @@ pub use maskplanner::read_maskplanner;
 pub use path_csv::{
     read_path_csv, to_path, write_path_csv, write_path_rows, write_planned_csv, PlannedWaypoint,
 };
-pub use rules_json::{read_rules_json, rules_to_json};
+pub use rules_json::{read_json, read_rules_json, rules_to_json};
 pub use trajectory_csv::write_trajectory_csv;
 pub use trajectory_read::read_trajectory_csv;
 

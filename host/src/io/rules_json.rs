@@ -21,15 +21,7 @@ struct RuleEntry {
 
 /// Reads and validates a rules file; an invalid rule is named by its position and kind.
 pub fn read_rules_json(file: &Path) -> Result<RuleSet, IoError> {
-    let text = std::fs::read_to_string(file).map_err(|source| IoError::Io {
-        file: file.to_path_buf(),
-        source,
-    })?;
-    let parsed: RulesFile = serde_json::from_str(&text).map_err(|e| IoError::Invalid {
-        file: file.to_path_buf(),
-        line: e.line() as u64,
-        what: format!("column {}: {e}", e.column()),
-    })?;
+    let parsed: RulesFile = read_json(file)?;
     let rules: Vec<Rule> = parsed.rules.into_iter().map(|r| r.rule).collect();
     RuleSet::new(&rules).map_err(|e| IoError::Unusable {
         file: file.to_path_buf(),
@@ -48,4 +40,17 @@ pub fn rules_to_json(rules: &[Rule], confidence: Option<&[f32]>) -> String {
         })
         .collect();
     serde_json::to_string_pretty(&RulesFile { rules }).unwrap_or_default()
+}
+
+/// Reads a JSON file into `T`; a parse error names the file, line and column.
+pub fn read_json<T: serde::de::DeserializeOwned>(file: &Path) -> Result<T, IoError> {
+    let text = std::fs::read_to_string(file).map_err(|source| IoError::Io {
+        file: file.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| IoError::Invalid {
+        file: file.to_path_buf(),
+        line: e.line() as u64,
+        what: format!("column {}: {e}", e.column()),
+    })
 }

@@ -139,14 +139,7 @@ impl Record {
     }
 
     pub fn read(file: &std::path::Path) -> Result<Self, ReplayError> {
-        let text = std::fs::read_to_string(file).map_err(|source| IoError::Io {
-            file: file.to_path_buf(),
-            source,
-        })?;
-        let r: Record = serde_json::from_str(&text).map_err(|e| ReplayError::Format {
-            file: file.to_path_buf(),
-            what: e.to_string(),
-        })?;
+        let r: Record = crate::io::read_json(file)?;
         if r.format != 1 {
             return Err(ReplayError::Format {
                 file: file.to_path_buf(),
