@@ -5,6 +5,10 @@
 //! graph's inputs and outputs, so a wrong or stale model fails at load with a reason rather
 //! than giving silent nonsense. Features and clouds come from the same Rust code that produced
 //! the training data.
+//!
+//! The graph is cut at its `cad_embedding` output into two optimised plans: the CAD branch,
+//! which depends only on the workpiece ([`RuleModel::embed`], once per workpiece), and the rest
+//! ([`RuleModel::infer_embedded`], once per demonstration).
 
 use crate::cloud::{Cloud, CloudSpec};
 use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
@@ -14,7 +18,7 @@ use std::path::{Path, PathBuf};
 use tract_onnx::prelude::*;
 
 /// The model format this build reads (written by `train/knack_train/export.py`).
-pub const FORMAT: &str = "knack-rules/2";
+pub const FORMAT: &str = "knack-rules/3";
 const INPUTS: [&str; 7] = [
     "features",
     "mask",
@@ -24,7 +28,12 @@ const INPUTS: [&str; 7] = [
     "sa2_centroids",
     "sa2_groups",
 ];
-const OUTPUTS: [&str; 3] = ["velocity_logits", "orientation_logits", "values"];
+const OUTPUTS: [&str; 4] = [
+    "velocity_logits",
+    "orientation_logits",
+    "values",
+    "cad_embedding",
+];
 
 const TARGETS: [Target; 3] = [Target::Straight, Target::Corner, Target::None];
 
@@ -42,12 +51,19 @@ pub enum ModelError {
 
 type Plan = std::sync::Arc<TypedRunnableModel>;
 
-/// A loaded rule-inference model.
+/// A loaded rule-inference model: the graph cut at the CAD embedding into two plans, one run
+/// once per workpiece (the point cloud to its embedding), one per demonstration (features and
+/// the embedding to rules).
 pub struct RuleModel {
-    plan: Plan,
+    cad: Plan,
+    rules: Plan,
     cloud: CloudSpec,
     family: String,
 }
+
+/// A workpiece's CAD embedding, as [`RuleModel::embed`] computed it.
+#[derive(Clone, Debug)]
+pub struct CadEmbedding(Tensor);
 
 /// Inferred rules (velocity, then orientation), with the probability of each chosen class.
 #[derive(Clone, Debug, PartialEq)]
@@ -147,12 +163,13 @@ impl RuleModel {
                 .with_input_fact(i, fact)
                 .map_err(|e| incompatible(format!("input {}: {e:#}", INPUTS[i])))?;
         }
-        let plan = model
-            .into_optimized()
-            .and_then(|m| m.into_runnable())
-            .map_err(|e| incompatible(format!("cannot plan the graph: {e:#}")))?;
+        let typed = model
+            .into_typed()
+            .map_err(|e| incompatible(format!("cannot type the graph: {e:#}")))?;
+        let (cad, rules) = split_at_embedding(typed).map_err(|e| incompatible(format!("{e:#}")))?;
         Ok(Self {
-            plan,
+            cad,
+            rules,
             cloud,
             family: get("family")?,
         })
@@ -174,25 +191,47 @@ impl RuleModel {
         features: &[[f32; FEATURES]],
         cloud: &Cloud,
     ) -> Result<Inference, ModelError> {
-        if features.len() < 2 {
-            return Err(ModelError::TooShort(features.len()));
-        }
-        let run = |e: TractError| ModelError::Run(format!("{e:#}"));
-        let t = features.len();
-        let flat: Vec<f32> = features.iter().flatten().copied().collect();
+        self.infer_embedded(features, &self.embed(cloud)?)
+    }
+
+    /// The CAD embedding of a workpiece's cloud: computed once per workpiece, it serves every
+    /// demonstration on it ([`Self::infer_embedded`]).
+    pub fn embed(&self, cloud: &Cloud) -> Result<CadEmbedding, ModelError> {
         let points: Vec<f32> = cloud.points.iter().flatten().copied().collect();
         let ints = |v: &[u32]| v.iter().map(|&i| i64::from(i)).collect::<Vec<i64>>();
         let [l1, l2] = self.cloud.levels;
         let inputs: TVec<TValue> = tvec![
-            tensor_from(&[1, t, FEATURES], flat)?.into(),
-            tensor_from(&[1, t], vec![1.0f32; t])?.into(),
             tensor_from(&[1, self.cloud.points, 3], points)?.into(),
             tensor_from(&[1, l1.centroids], ints(&cloud.centroids[0]))?.into(),
             tensor_from(&[1, l1.centroids, l1.samples], ints(&cloud.groups[0]))?.into(),
             tensor_from(&[1, l2.centroids], ints(&cloud.centroids[1]))?.into(),
             tensor_from(&[1, l2.centroids, l2.samples], ints(&cloud.groups[1]))?.into(),
         ];
-        let out = self.plan.run(inputs).map_err(run)?;
+        let mut out = self.cad.run(inputs).map_err(run_error)?;
+        let embedding = out
+            .pop()
+            .ok_or_else(|| ModelError::Run("no CAD embedding came out".into()))?;
+        Ok(CadEmbedding(embedding.into_tensor()))
+    }
+
+    /// Rules from one demonstration's features and its workpiece's CAD embedding.
+    pub fn infer_embedded(
+        &self,
+        features: &[[f32; FEATURES]],
+        cad: &CadEmbedding,
+    ) -> Result<Inference, ModelError> {
+        if features.len() < 2 {
+            return Err(ModelError::TooShort(features.len()));
+        }
+        let run = run_error;
+        let t = features.len();
+        let flat: Vec<f32> = features.iter().flatten().copied().collect();
+        let inputs: TVec<TValue> = tvec![
+            tensor_from(&[1, t, FEATURES], flat)?.into(),
+            tensor_from(&[1, t], vec![1.0f32; t])?.into(),
+            cad.0.clone().into(),
+        ];
+        let out = self.rules.run(inputs).map_err(run)?;
         let view = |i: usize| -> Result<Vec<f32>, ModelError> {
             let t = out
                 .get(i)
@@ -241,6 +280,34 @@ impl RuleModel {
             raw_values: raw,
         })
     }
+}
+
+fn run_error(e: TractError) -> ModelError {
+    ModelError::Run(format!("{e:#}"))
+}
+
+/// Cuts the typed graph at its `cad_embedding` output (the last): the CAD plan runs the cloud
+/// inputs to the embedding, the rules plan takes the features, the mask and an embedding fed
+/// in where the CAD branch was, and gives the rule outputs. Each is optimised on its own.
+fn split_at_embedding(mut model: TypedModel) -> TractResult<(Plan, Plan)> {
+    let inputs = model.input_outlets()?.to_vec();
+    let outputs = model.output_outlets()?.to_vec();
+    let (&embedding, rule_outputs) = outputs
+        .split_last()
+        .ok_or_else(|| anyhow::anyhow!("the graph has no outputs"))?;
+    let mut cad = model.clone();
+    cad.set_input_outlets(inputs.get(2..).unwrap_or_default())?;
+    cad.select_output_outlets(&[embedding])?;
+    let fact = model.outlet_fact(embedding)?.clone();
+    let consumers = model.outlet_successors(embedding).to_vec();
+    let fed = model.add_source("cad_embedding", fact)?;
+    for inlet in consumers {
+        model.add_edge(fed, inlet)?;
+    }
+    model.set_input_outlets(&[inputs[0], inputs[1], fed])?;
+    model.select_output_outlets(rule_outputs)?;
+    let plan = |m: TypedModel| m.into_optimized()?.into_runnable();
+    Ok((plan(cad)?, plan(model)?))
 }
 
 fn tensor_from<T: Datum + Copy>(shape: &[usize], data: Vec<T>) -> Result<Tensor, ModelError> {

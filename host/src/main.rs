@@ -493,10 +493,16 @@ fn run(cli: Cli) -> Result<()> {
             let data = dataset::read_split(&data, &split)?;
             anyhow::ensure!(!data.is_empty(), "split {split} has no samples");
             let bar = indicatif::ProgressBar::new(data.len() as u64);
+            let embeddings = data
+                .clouds
+                .iter()
+                .map(|c| model.embed(c))
+                .collect::<Result<Vec<_>, _>>()?;
             let mut classes = Vec::with_capacity(data.len());
             let mut values = Vec::with_capacity(data.len());
             for i in 0..data.len() {
-                let inferred = model.infer(&data.features_of(i), &data.clouds[data.object[i]])?;
+                let inferred =
+                    model.infer_embedded(&data.features_of(i), &embeddings[data.object[i]])?;
                 classes.push(inferred.class_index);
                 values.push(inferred.raw_values);
                 bar.inc(1);

@@ -1,6 +1,7 @@
 """ONNX export with named inputs and outputs, dynamic batch and sequence length, metadata that
 the Rust loader checks, and a PyTorch / onnxruntime agreement check (1e-4)."""
 import json
+import warnings
 
 import numpy as np
 import onnx
@@ -10,8 +11,8 @@ import torch
 from .data import collate
 
 INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
-OUTPUTS = ["velocity_logits", "orientation_logits", "values"]
-FORMAT = "knack-rules/2"
+OUTPUTS = ["velocity_logits", "orientation_logits", "values", "cad_embedding"]
+FORMAT = "knack-rules/3"
 
 
 def example(split, n=3):
@@ -28,8 +29,11 @@ def export(model, manifest, split, path):
     dynamic = {"features": {0: "batch", 1: "steps"}, "mask": {0: "batch", 1: "steps"}}
     dynamic.update({k: {0: "batch"} for k in INPUTS[2:]})
     dynamic.update({k: {0: "batch"} for k in OUTPUTS})
-    torch.onnx.export(model, args, str(path), input_names=INPUTS, output_names=OUTPUTS,
-                      dynamic_axes=dynamic, opset_version=17, dynamo=False)
+    with warnings.catch_warnings():  # the traced group sizes are constants on purpose (model.max_over)
+        warnings.simplefilter("ignore", torch.jit.TracerWarning)
+        warnings.simplefilter("ignore", DeprecationWarning)
+        torch.onnx.export(model, args, str(path), input_names=INPUTS, output_names=OUTPUTS,
+                          dynamic_axes=dynamic, opset_version=17, dynamo=False)
     graph = onnx.load(str(path))
     meta = {
         "format": FORMAT,
@@ -57,3 +61,29 @@ def check(model, path, args):
     if worst > 1e-4:
         raise SystemExit(f"{path}: onnxruntime differs from PyTorch by {worst:.2e} (> 1e-4)")
     print(f"{path}: onnxruntime agrees with PyTorch to {worst:.1e}")
+
+
+def main():
+    """Re-export a trained checkpoint (NAME.pt) without training:
+
+        python -m knack_train.export --checkpoint models/NAME.pt --data DATA --out models/NAME.onnx
+    """
+    import argparse
+
+    from .data import load_manifest, load_split
+    from .model import RuleNet
+
+    p = argparse.ArgumentParser(description=main.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--data", required=True, help="the dataset the checkpoint was trained on (manifest, test split)")
+    p.add_argument("--out", required=True)
+    args = p.parse_args()
+    state = torch.load(args.checkpoint, weights_only=True)
+    model = RuleNet(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
+                    state["value_mean"].tolist(), state["value_std"].tolist())
+    model.load_state_dict(state)
+    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out)
+
+
+if __name__ == "__main__":
+    main()

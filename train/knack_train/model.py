@@ -3,7 +3,7 @@
 Structure as in the paper: a 1D-conv trajectory encoder (14 -> 64 -> 128 -> 64, kernel 3,
 ReLU, masked mean pooling; see below for the channels and the pooling per segment class); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
 LayerNorm) fed with the Rust-computed sampling and grouping indices; concatenation; a shared
-MLP (-> 64 -> 16, dropout 0.1); per rule one 3-class head and one regression value.
+MLP (-> 64 -> 16); per rule one 3-class head and one regression value.
 
 Changed for CPU training: the PointNet++ MLP widths are a quarter of the paper's (SA1 16,16,32;
 SA2 32,32,64; SA3 64,128; head 128 -> 128 instead of 1024 -> 512 -> 256), since the CAD branch
@@ -24,9 +24,19 @@ the network would have to learn that invariance from data.
 
 Segment-length normalisation (the paper's suggestion): the conv output is mean-pooled three
 times, over all steps, over the corner steps and over the straight steps (by the corner flag),
-and the three 64-wide pools are concatenated. With one global mean a corner's slowdown is
-diluted by the straights around it in proportion to their lengths; per-class means make the
-velocity factor of a corner rule visible whatever the workpiece's proportions.
+and max-pooled over the corner steps and over the straight steps; the five 64-wide pools are
+concatenated (320). With one global mean a corner's slowdown is diluted by the straights around
+it in proportion to their lengths; per-class means make the velocity factor of a corner rule
+visible whatever the workpiece's proportions, and the per-class maxima keep the extreme of a
+corner's transient (a 28 mm corner is shorter than the body's time constant, so the slowest
+speed it reaches says more than its mean).
+
+Changed: no dropout before the heads (the paper has 0.1). On a 16-wide layer that feeds the
+regression it cost precision: window validation velocity MAE 0.063 without against 0.140 with,
+after 12 epochs each.
+
+Written for tract: the masked means are one MatMul (`means`), and the PointNet++ maxima a
+MaxPool (`max_over`), the same numbers as sums and amax, in ops tract runs fast.
 """
 import torch
 from torch import nn
@@ -39,6 +49,17 @@ def gather(points, index):
     offset = (torch.arange(b, dtype=index.dtype, device=index.device) * n).reshape((b,) + (1,) * (index.dim() - 1))
     flat = points.reshape(b * n, c)
     return flat[(index + offset).reshape(-1)].reshape(index.shape + (c,))
+
+
+def max_over(x, dim):
+    """`x.amax(dim)` for x [B, centroids, samples, C] and dim 2 (or [B, centroids, C] and dim 1),
+    as a max pool over channels-first data: the same numbers, max being exact. tract runs
+    ReduceMax one output element at a time (about 0.2 µs each, a third of the whole model's
+    time over SA1's 16k outputs); MaxPool it runs in one scan."""
+    if dim == 1:
+        return max_over(x.unsqueeze(1), 2).squeeze(1)
+    pooled = torch.nn.functional.max_pool2d(x.permute(0, 3, 1, 2), (1, int(x.shape[2])))
+    return pooled.squeeze(-1).transpose(1, 2)
 
 
 def mlp(widths):
@@ -57,7 +78,7 @@ class SetAbstraction(nn.Module):
         centre = gather(xyz, centroids)
         local = gather(xyz, groups) - centre.unsqueeze(2)
         grouped = local if features is None else torch.cat([local, gather(features, groups)], -1)
-        return centre, self.mlp(grouped).amax(dim=2)
+        return centre, max_over(self.mlp(grouped), 2)
 
 
 class CadEncoder(nn.Module):
@@ -71,7 +92,7 @@ class CadEncoder(nn.Module):
     def forward(self, points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups):
         xyz1, f1 = self.sa1(points, None, sa1_centroids, sa1_groups)
         xyz2, f2 = self.sa2(xyz1, f1, sa2_centroids, sa2_groups)
-        g = self.sa3(torch.cat([xyz2, f2], -1)).amax(dim=1)
+        g = max_over(self.sa3(torch.cat([xyz2, f2], -1)), 1)
         return self.head(g)
 
 
@@ -90,7 +111,7 @@ CORNER = 10  # the Rust segmentation's corner flag among the features
 
 
 class TrajectoryEncoder(nn.Module):
-    WIDTH = 3 * 64
+    WIDTH = 5 * 64
 
     def __init__(self, mean, std):
         """`mean`, `std`: the 14 channels' training statistics (see `derived`)."""
@@ -107,13 +128,24 @@ class TrajectoryEncoder(nn.Module):
         for conv in self.convs:
             h = torch.relu(conv(h)) * m
         corner = m * features[..., CORNER].unsqueeze(1)
-        return torch.cat([pool(h, m), pool(h, corner), pool(h, m - corner)], -1)
+        straight = m - corner
+        return torch.cat([means(h, m, corner, straight), peak(h, corner), peak(h, straight)], -1)
 
 
-def pool(h, weight):
-    """Masked mean over time: the segment-length normalisation (each class averaged over its
-    own steps, so short corners weigh as much as long straights)."""
-    return (h * weight).sum(-1) / weight.sum(-1).clamp(min=1.0)
+def means(h, *weights):
+    """Masked means over time, one per weight [B, 1, T], concatenated: the segment-length
+    normalisation (each class averaged over its own steps, so short corners weigh as much as
+    long straights). One MatMul of [h; mask] by the weights gives every sum and every count."""
+    w = torch.cat(weights, 1).transpose(1, 2)  # [B, T, k]
+    sums = torch.cat([h, weights[0]], 1) @ w  # [B, C + 1, k]; weights[0] is the mask
+    per_class = sums[:, :-1] / sums[:, -1:].clamp(min=1.0)  # [B, C, k]
+    return per_class.transpose(1, 2).flatten(1)
+
+
+def peak(h, weight):
+    """Masked max over time (h >= 0 after ReLU, so steps outside the class read 0): the
+    extreme a corner's transient reaches, which a mean over the corner smears."""
+    return (h * weight).amax(-1)
 
 
 class RuleNet(nn.Module):
@@ -121,7 +153,7 @@ class RuleNet(nn.Module):
         super().__init__()
         self.trajectory = TrajectoryEncoder(feature_mean, feature_std)
         self.cad = CadEncoder()
-        self.shared = nn.Sequential(nn.Linear(TrajectoryEncoder.WIDTH + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU(), nn.Dropout(0.1))
+        self.shared = nn.Sequential(nn.Linear(TrajectoryEncoder.WIDTH + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU())
         self.velocity_class = nn.Linear(16, 3)
         self.orientation_class = nn.Linear(16, 3)
         self.value = nn.Linear(16, 2)
@@ -133,8 +165,10 @@ class RuleNet(nn.Module):
         return self.velocity_class(h), self.orientation_class(h), self.value(h)
 
     def forward(self, features, mask, points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups):
-        """Raw features in; class logits (straight, corner, none) per rule and the two rule
-        values in their units (factor, radians) out."""
+        """Raw features in; class logits (straight, corner, none) per rule, the two rule values
+        in their units (factor, radians), and the CAD embedding out. The embedding depends only
+        on the workpiece: a runtime may compute it once per workpiece and feed it back in its
+        place (the Rust side cuts the graph there)."""
         cad = self.cad(points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups)
         v, o, z = self.heads(self.trajectory(features, mask), cad)
-        return v, o, z * self.value_std + self.value_mean
+        return v, o, z * self.value_std + self.value_mean, cad

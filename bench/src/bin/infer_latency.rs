@@ -1,14 +1,31 @@
 //! tract inference latency for one demonstration, median and p99 over many runs.
 //!
 //! `infer_latency MODEL.onnx DATA_DIR RUNS` takes the first test sample of DATA_DIR (its
-//! features and its workpiece's cloud, computed once, as the CAD embedding depends only on the
-//! workpiece) and times `RuleModel::infer`. `train/bench_inference.py` runs this and
-//! onnxruntime on the same model and input, in one run.
+//! features and its workpiece's cloud) and times, as JSON lines, `RuleModel::infer` (cloud and
+//! demonstration), `RuleModel::infer_embedded` (the demonstration, with its workpiece's CAD
+//! embedding computed once beforehand) and `RuleModel::embed` (the cloud alone).
+//! `train/bench_inference.py` runs this and onnxruntime on the same model, input and cut, in
+//! one run.
 
 use knack_host::dataset::read_split;
 use knack_host::infer::RuleModel;
 use std::path::Path;
 use std::time::Instant;
+
+fn time(runs: usize, mut f: impl FnMut() -> anyhow::Result<()>) -> anyhow::Result<(f64, f64)> {
+    for _ in 0..10 {
+        f()?;
+    }
+    let mut times = Vec::with_capacity(runs);
+    for _ in 0..runs {
+        let t = Instant::now();
+        f()?;
+        times.push(t.elapsed().as_secs_f64() * 1e3);
+    }
+    times.sort_by(f64::total_cmp);
+    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+    Ok((at(0.5), at(0.99)))
+}
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
@@ -21,18 +38,20 @@ fn main() -> anyhow::Result<()> {
     let runs: usize = args.get(3).map_or(Ok(200), |s| s.parse())?;
     let features = data.features_of(0);
     let cloud = &data.clouds[data.object[0]];
-    for _ in 0..10 {
-        model.infer(&features, cloud)?;
-    }
-    let mut times: Vec<f64> = (0..runs)
-        .map(|_| {
-            let t = Instant::now();
-            let _ = model.infer(&features, cloud);
-            t.elapsed().as_secs_f64() * 1e3
-        })
-        .collect();
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    println!("{{\"engine\": \"tract\", \"steps\": {}, \"runs\": {runs}, \"median_ms\": {:.4}, \"p99_ms\": {:.4}}}", features.len(), at(0.5), at(0.99));
+    let embedding = model.embed(cloud)?;
+    let report = |part: &str, (median, p99): (f64, f64)| {
+        println!("{{\"engine\": \"tract\", \"part\": \"{part}\", \"steps\": {}, \"runs\": {runs}, \"median_ms\": {median:.4}, \"p99_ms\": {p99:.4}}}", features.len());
+    };
+    report(
+        "whole",
+        time(runs, || Ok(model.infer(&features, cloud).map(drop)?))?,
+    );
+    report(
+        "demonstration",
+        time(runs, || {
+            Ok(model.infer_embedded(&features, &embedding).map(drop)?)
+        })?,
+    );
+    report("cad", time(runs, || Ok(model.embed(cloud).map(drop)?))?);
     Ok(())
 }
