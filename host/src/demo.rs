@@ -4,14 +4,14 @@
 //! refined run compared with the truth, and the controller's record replayed offline.
 
 use anyhow::{ensure, Context, Result};
-use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target, Vec3, Waypoint};
+use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target, Waypoint};
 use knack_host::infer::RuleModel;
 use knack_host::live::controller::Report;
 use knack_host::live::host::{self, Feed};
 use knack_host::live::record::Record;
 use knack_host::segment::Segmenter;
 use knack_host::simulate::simulate;
-use knack_host::transfer::{fidelity, profile, profile_of, samples};
+use knack_host::transfer::{fidelity, profile, samples};
 use knack_host::workpiece::{workpiece, Family};
 use knack_host::{features, io, mesh};
 use std::path::{Path, PathBuf};
@@ -114,21 +114,9 @@ pub fn run(out: &Path, model_file: &Path) -> Result<()> {
     let mut live = Vec::new();
     let digest = record.replay(|o| live.push(*o))?;
     let replayed = format!("{digest:#018x}") == report.digest;
-    let telemetry = profile_of(
-        fed.telemetry
-            .iter()
-            .filter(|t| t.path_id == fed.path_id)
-            .map(|t| {
-                (
-                    Vec3::new(t.position[0], t.position[1], t.position[2]),
-                    t.speed,
-                    t.tilt,
-                )
-            }),
-    );
     let ground = simulate(&*tagged, &truth, params, 3600.0)?;
     let nominal = simulate(&*tagged, &RuleSet::empty(), params, 3600.0)?;
-    let (speed_rmse, tilt_rmse) = fidelity(&telemetry, &profile(&ground));
+    let (speed_rmse, tilt_rmse) = fidelity(&profile(&live), &profile(&ground));
     host::write_telemetry_csv(&out.join("window_live.csv"), &fed.telemetry, params.rate_hz)?;
     knack_host::plot::speed_and_tilt(
         &out.join("transfer.png"),

@@ -8,9 +8,14 @@ use crate::mesh::Mesh;
 use crate::simulate::{simulate, SimulateError};
 use knack_core::{angle_between, ControlParams, Output, Path, RuleSet, Vec3};
 
-/// Speed and tilt along the distance the tool has travelled (every tick).
+/// Speed and tilt along the path (every tick).
 #[derive(Clone, Debug, Default)]
 pub struct Profile {
+    /// How far along the path, metres: the distance the lookahead point has moved, which is
+    /// the arc length of the tool's projection on the path (shifted by the lookahead). Two
+    /// runs of one path are compared at the same place on it, however differently their tools
+    /// wander off it (the tool's own travelled distance would add up those wanderings and
+    /// drift: at 2.8× nominal speed a 0.4 % factor difference then read as a 10 % speed error).
     pub distance: Vec<f32>,
     pub speed: Vec<f32>,
     pub tilt: Vec<f32>,
@@ -18,25 +23,19 @@ pub struct Profile {
 
 /// Speed (m/s) and tilt (rad: the tool axis against the untilted lookahead's) of every tick.
 pub fn profile(outputs: &[Output]) -> Profile {
-    profile_of(outputs.iter().map(|o| {
-        let tilt = angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
-        (o.pose.position, o.speed, tilt)
-    }))
-}
-
-/// The profile of (position, speed, tilt) samples, one per tick.
-pub fn profile_of(samples: impl IntoIterator<Item = (Vec3, f32, f32)>) -> Profile {
     let mut p = Profile::default();
-    let mut travelled = 0.0f32;
+    // Summed in f64: a tick moves the lookahead ~40 µm, under 5 % of an f32 ulp at 10 m, and at
+    // a steady speed every addition rounds the same way, so an f32 sum drifts by percents.
+    let mut along = 0.0f64;
     let mut last: Option<Vec3> = None;
-    for (position, speed, tilt) in samples {
-        if let Some(l) = last {
-            travelled += (position - l).norm();
-        }
-        last = Some(position);
-        p.distance.push(travelled);
-        p.speed.push(speed);
-        p.tilt.push(tilt);
+    for o in outputs {
+        let at = o.reference.position;
+        along += last.map_or(0.0, |l| f64::from((at - l).norm()));
+        last = Some(at);
+        p.distance.push(along as f32);
+        p.speed.push(o.speed);
+        p.tilt
+            .push(angle_between(&o.pose.tool_axis(), &o.reference.tool_axis()));
     }
     p
 }
@@ -54,8 +53,8 @@ fn at(xs: &[f32], ys: &[f32], x: f32) -> f32 {
     }
 }
 
-/// RMS differences of speed and tilt between two runs of one path, compared at equal distance
-/// travelled (every millimetre, over the shorter run).
+/// RMS differences of speed and tilt between two runs of one path, compared at the same
+/// places along it (every millimetre, over the shorter run).
 pub fn fidelity(a: &Profile, b: &Profile) -> (f32, f32) {
     let end = a
         .distance
@@ -109,4 +108,55 @@ pub fn samples(outputs: &[Output], rate_hz: u32) -> Vec<Sample> {
             orientation: o.pose.orientation,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use knack_core::{Pose, RuleMask};
+
+    /// A raster run back and forth over half a metre of x at `step` metres per tick, at
+    /// 0.04 m/s except 0.02 m/s from 6.0 to 6.5 m along (so misaligned runs disagree there).
+    fn run(step: f64, ticks: usize) -> Vec<Output> {
+        (0..ticks)
+            .map(|i| {
+                let along = i as f64 * step;
+                let x = (0.5 - (along % 1.0 - 0.5).abs()) as f32;
+                let pose = Pose {
+                    position: Vec3::new(x, 0.0, 0.0),
+                    orientation: knack_core::Quat::identity(),
+                };
+                Output {
+                    tick: i as u64,
+                    pose,
+                    velocity: Vec3::zeros(),
+                    angular_velocity: Vec3::zeros(),
+                    speed: if (6.0..6.5).contains(&along) {
+                        0.02
+                    } else {
+                        0.04
+                    },
+                    reference: pose,
+                    segment: None,
+                    stroke: 0,
+                    rules_acted: RuleMask::default(),
+                    done: false,
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn long_runs_stay_aligned_along_the_path() {
+        // 12 m in ~40 µm steps: the two runs differ by 0.5 % in pace, not in where they slow.
+        let (a, b) = (run(4.0e-5, 300_000), run(4.02e-5, 298_500));
+        let (pa, pb) = (profile(&a), profile(&b));
+        for p in [&pa, &pb] {
+            let end = *p.distance.last().unwrap();
+            assert!((end - 12.0).abs() < 0.01, "{end} m after 12 m");
+        }
+        let (speed, tilt) = fidelity(&pa, &pb);
+        assert!(speed < 0.005 * 0.04, "speed RMSE {speed} m/s");
+        assert_eq!(tilt, 0.0);
+    }
 }

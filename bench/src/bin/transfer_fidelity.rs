@@ -5,7 +5,7 @@
 //! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS`
 //! prints, per (source, target) pair, the median and 90th percentile of speed RMSE (as a
 //! fraction of nominal speed) and tilt RMSE (rad), and the share of trials within the targets
-//! (5 % of nominal, 0.02 rad).
+//! (5 % of nominal, 0.02 rad); each trial outside them is described on standard error.
 
 use knack_core::{ControlParams, RuleSet};
 use knack_host::dataset::{demonstrate, draw_rules};
@@ -56,10 +56,29 @@ fn main() -> anyhow::Result<()> {
                 Path::new("<new>"),
                 &Segmenter::default().tag(&new_part.path()),
             )?;
-            let (_, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path, 0)?;
+            let (inferred, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path, 0)?;
             let reference = simulate(&*new_path, &truth, ControlParams::default(), 20_000.0)?;
             let (s, t) = fidelity(&profile(&refined), &profile(&reference));
-            ok += usize::from(s / nominal <= 0.05 && t <= 0.02);
+            let within = s / nominal <= 0.05 && t <= 0.02;
+            ok += usize::from(within);
+            if !within {
+                let show = |rules: &[knack_core::Rule]| {
+                    rules
+                        .iter()
+                        .map(|r| format!("{:?} {:?} {:.3}", r.kind, r.target, r.value))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                eprintln!(
+                    "outside the targets: {} -> {} seed {seed}: speed {:.4} of nominal, tilt {:.4} rad; true [{}], inferred [{}]",
+                    source.name(),
+                    target.name(),
+                    s / nominal,
+                    t,
+                    show(&draw_rules(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))),
+                    show(&inferred.rules)
+                );
+            }
             speeds.push(s / nominal);
             tilts.push(t);
         }
