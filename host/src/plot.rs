@@ -96,7 +96,7 @@ pub fn segments(file: &Path, waypoints: &[Waypoint]) -> Result<(), PlotError> {
     root.present().map_err(|e| fail(file, e))
 }
 
-/// Corner spans (start, end) of distance travelled, from the segment class at each tick.
+/// Corner spans (start, end) of distance along the path, from the segment class at each tick.
 fn corner_spans(profile: &Profile, outputs: &[Output]) -> Vec<(f32, f32)> {
     let mut spans = Vec::new();
     let mut start = None;
@@ -116,7 +116,7 @@ fn corner_spans(profile: &Profile, outputs: &[Output]) -> Vec<(f32, f32)> {
     spans
 }
 
-/// Speed and tilt along the distance travelled, corners shaded; `runs` are (label, outputs).
+/// Speed and tilt along the path, corners shaded; `runs` are (label, outputs).
 pub fn speed_and_tilt(
     file: &Path,
     title: &str,
@@ -165,7 +165,7 @@ pub fn speed_and_tilt(
             .map_err(|e| fail(file, e))?;
         chart
             .configure_mesh()
-            .x_desc("distance travelled (m); corners shaded")
+            .x_desc("distance along the path (m); corners shaded")
             .y_desc(label)
             .draw()
             .map_err(|e| fail(file, e))?;
