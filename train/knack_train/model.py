@@ -35,8 +35,9 @@ Changed: no dropout before the heads (the paper has 0.1). On a 16-wide layer tha
 regression it cost precision: window validation velocity MAE 0.063 without against 0.140 with,
 after 12 epochs each.
 
-Written for tract: the masked means are one MatMul (`means`), and the PointNet++ maxima a
-MaxPool (`max_over`), the same numbers as sums and amax, in ops tract runs fast.
+Written for tract: the masked means are one MatMul (`means`), the class maxima one Mul and one
+ReduceMax (`peaks`), and the PointNet++ maxima a MaxPool (`max_over`): the same numbers as
+sums and amax, in ops tract runs fast.
 """
 import torch
 from torch import nn
@@ -129,7 +130,7 @@ class TrajectoryEncoder(nn.Module):
             h = torch.relu(conv(h)) * m
         corner = m * features[..., CORNER].unsqueeze(1)
         straight = m - corner
-        return torch.cat([means(h, m, corner, straight), peak(h, corner), peak(h, straight)], -1)
+        return torch.cat([means(h, m, corner, straight), peaks(h, corner, straight)], -1)
 
 
 def means(h, *weights):
@@ -142,10 +143,12 @@ def means(h, *weights):
     return per_class.transpose(1, 2).flatten(1)
 
 
-def peak(h, weight):
-    """Masked max over time (h >= 0 after ReLU, so steps outside the class read 0): the
-    extreme a corner's transient reaches, which a mean over the corner smears."""
-    return (h * weight).amax(-1)
+def peaks(h, *weights):
+    """Masked maxima over time, one per weight [B, 1, T], concatenated (h >= 0 after ReLU, so
+    steps outside a class read 0): the extreme a corner's transient reaches, which a mean over
+    the corner smears. One Mul and one ReduceMax for all classes."""
+    w = torch.stack(weights, 1)  # [B, k, 1, T]
+    return (h.unsqueeze(1) * w).amax(-1).flatten(1)  # [B, k * C]
 
 
 class RuleNet(nn.Module):
