@@ -223,7 +223,6 @@ impl RuleModel {
         if features.len() < 2 {
             return Err(ModelError::TooShort(features.len()));
         }
-        let run = run_error;
         let t = features.len();
         let flat: Vec<f32> = features.iter().flatten().copied().collect();
         let inputs: TVec<TValue> = tvec![
@@ -231,13 +230,13 @@ impl RuleModel {
             tensor_from(&[1, t], vec![1.0f32; t])?.into(),
             cad.0.clone().into(),
         ];
-        let out = self.rules.run(inputs).map_err(run)?;
+        let out = self.rules.run(inputs).map_err(run_error)?;
         let view = |i: usize| -> Result<Vec<f32>, ModelError> {
             let t = out
                 .get(i)
                 .ok_or_else(|| ModelError::Run(format!("output {} missing", OUTPUTS[i])))?;
             Ok(t.to_plain_array_view::<f32>()
-                .map_err(run)?
+                .map_err(run_error)?
                 .iter()
                 .copied()
                 .collect())
