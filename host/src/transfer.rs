@@ -12,10 +12,8 @@ use knack_core::{angle_between, ControlParams, Output, Path, RuleSet, Vec3};
 #[derive(Clone, Debug, Default)]
 pub struct Profile {
     /// How far along the path, metres: the distance the lookahead point has moved, which is
-    /// the arc length of the tool's projection on the path (shifted by the lookahead). Two
-    /// runs of one path are compared at the same place on it, however differently their tools
-    /// wander off it (the tool's own travelled distance would add up those wanderings and
-    /// drift: at 2.8× nominal speed a 0.4 % factor difference then read as a 10 % speed error).
+    /// the arc length of the tool's projection on the path (shifted by the lookahead), so two
+    /// runs of one path are compared at the same place on it however their tools wander off it.
     pub distance: Vec<f32>,
     pub speed: Vec<f32>,
     pub tilt: Vec<f32>,
@@ -25,7 +23,8 @@ pub struct Profile {
 pub fn profile(outputs: &[Output]) -> Profile {
     let mut p = Profile::default();
     // Summed in f64: a tick moves the lookahead ~40 µm, under 5 % of an f32 ulp at 10 m, and at
-    // a steady speed every addition rounds the same way, so an f32 sum drifts by percents.
+    // a steady speed every addition rounds the same way, so an f32 sum drifts by percents (two
+    // runs 0.4 % apart in pace then read as 10 % apart in speed).
     let mut along = 0.0f64;
     let mut last: Option<Vec3> = None;
     for o in outputs {

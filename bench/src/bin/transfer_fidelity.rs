@@ -44,7 +44,8 @@ fn main() -> anyhow::Result<()> {
         for trial in 0..trials {
             let seed = 1_000_000 + trial as u64;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let truth = RuleSet::new(&draw_rules(&mut rng))?;
+            let drawn = draw_rules(&mut rng);
+            let truth = RuleSet::new(&drawn)?;
             let demo_part = workpiece(source, seed);
             let demo_path = to_path(
                 Path::new("<demo>"),
@@ -75,7 +76,7 @@ fn main() -> anyhow::Result<()> {
                     target.name(),
                     s / nominal,
                     t,
-                    show(&draw_rules(&mut rand_chacha::ChaCha8Rng::seed_from_u64(seed))),
+                    show(&drawn),
                     show(&inferred.rules)
                 );
             }
