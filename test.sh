@@ -6,6 +6,10 @@ cd "$(dirname "$0")"
 
 step() { printf '\n== %s\n' "$*"; }
 
+# One clean build: incremental caches would only take disk.
+export CARGO_INCREMENTAL=0
+df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
+
 step "toolchain"
 rustup target add thumbv7em-none-eabihf >/dev/null
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
@@ -62,3 +66,4 @@ for f in demo_lshape.csv window_path.csv window_live.csv record.json transfer.pn
   test -s "$smoke/demo/$f" || { echo "demo: $f missing"; exit 1; }
 done
 echo "demo: 1 passed, 0 failed"
+du -sh target | awk '{print "target/: " $1}'
