@@ -6,15 +6,23 @@
 //! than giving silent nonsense. Features and clouds come from the same Rust code that produced
 //! the training data.
 //!
-//! The graph is cut at its `cad_embedding` output into two optimised plans: the CAD branch,
-//! which depends only on the workpiece ([`RuleModel::embed`], once per workpiece), and the rest
+//! The graph is cut at its `cad_embedding` output into two parts: the CAD branch, which depends
+//! only on the workpiece ([`RuleModel::embed`], once per workpiece), and the rest
 //! ([`RuleModel::infer_embedded`], once per demonstration).
+//!
+//! The demonstration part runs on plans optimised for a concrete length: a demonstration is
+//! padded (features and mask zero, as in a training batch, which the graph masks out exactly)
+//! to the next multiple of [`LENGTH_BUCKET`] steps, and each such length gets its plan the
+//! first time it is seen. tract picks its matrix kernels and reduction paths by the shapes it
+//! knows: on the L-shape demonstration (378 steps) a plan for 384 steps runs in 0.69 ms where
+//! the plan for a symbolic length takes 0.89 ms (BENCHMARKS.md).
 
 use crate::cloud::{Cloud, CloudSpec};
 use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
 use knack_core::{Rule, RuleKind, Target};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 use tract_onnx::prelude::*;
 
 /// The model format this build reads (written by `train/knack_train/export.py`).
@@ -37,6 +45,9 @@ const OUTPUTS: [&str; 4] = [
 
 const TARGETS: [Target; 3] = [Target::Straight, Target::Corner, Target::None];
 
+/// Demonstrations are padded to a multiple of this many steps, one optimised plan per multiple.
+pub const LENGTH_BUCKET: usize = 64;
+
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
     #[error("{file}: not a readable ONNX model: {what}")]
@@ -51,12 +62,14 @@ pub enum ModelError {
 
 type Plan = std::sync::Arc<TypedRunnableModel>;
 
-/// A loaded rule-inference model: the graph cut at the CAD embedding into two plans, one run
+/// A loaded rule-inference model: the graph cut at the CAD embedding into two parts, one run
 /// once per workpiece (the point cloud to its embedding), one per demonstration (features and
-/// the embedding to rules).
+/// the embedding to rules; a plan per padded length, made when first needed).
 pub struct RuleModel {
     cad: Plan,
-    rules: Plan,
+    rules: TypedModel,
+    steps: Symbol,
+    plans: Mutex<HashMap<usize, Plan>>,
     cloud: CloudSpec,
     family: String,
 }
@@ -167,12 +180,38 @@ impl RuleModel {
             .into_typed()
             .map_err(|e| incompatible(format!("cannot type the graph: {e:#}")))?;
         let (cad, rules) = split_at_embedding(typed).map_err(|e| incompatible(format!("{e:#}")))?;
-        Ok(Self {
+        let model = Self {
             cad,
             rules,
+            steps,
+            plans: Mutex::default(),
             cloud,
             family: get("family")?,
-        })
+        };
+        // A graph that cannot be planned fails here, not at the first demonstration.
+        model
+            .plan_for(LENGTH_BUCKET)
+            .map_err(|e| incompatible(format!("cannot plan the demonstration part: {e}")))?;
+        Ok(model)
+    }
+
+    /// The demonstration part's plan for `steps` (a multiple of [`LENGTH_BUCKET`]).
+    fn plan_for(&self, steps: usize) -> Result<Plan, ModelError> {
+        let mut plans = self
+            .plans
+            .lock()
+            .map_err(|_| ModelError::Run("a thread panicked while planning".into()))?;
+        if let Some(plan) = plans.get(&steps) {
+            return Ok(plan.clone());
+        }
+        let length = HashMap::from([(self.steps.clone(), TDim::Val(steps as i64))]);
+        let plan = self
+            .rules
+            .set_symbols(&length)
+            .and_then(|m| m.into_optimized()?.into_runnable())
+            .map_err(run_error)?;
+        plans.insert(steps, plan.clone());
+        Ok(plan)
     }
 
     /// The cloud sampling the model was trained with.
@@ -224,13 +263,17 @@ impl RuleModel {
             return Err(ModelError::TooShort(features.len()));
         }
         let t = features.len();
-        let flat: Vec<f32> = features.iter().flatten().copied().collect();
+        let padded = t.div_ceil(LENGTH_BUCKET) * LENGTH_BUCKET;
+        let mut flat: Vec<f32> = features.iter().flatten().copied().collect();
+        flat.resize(padded * FEATURES, 0.0);
+        let mut mask = vec![1.0f32; t];
+        mask.resize(padded, 0.0);
         let inputs: TVec<TValue> = tvec![
-            tensor_from(&[1, t, FEATURES], flat)?.into(),
-            tensor_from(&[1, t], vec![1.0f32; t])?.into(),
+            tensor_from(&[1, padded, FEATURES], flat)?.into(),
+            tensor_from(&[1, padded], mask)?.into(),
             cad.0.clone().into(),
         ];
-        let out = self.rules.run(inputs).map_err(run_error)?;
+        let out = self.plan_for(padded)?.run(inputs).map_err(run_error)?;
         let view = |i: usize| -> Result<Vec<f32>, ModelError> {
             let t = out
                 .get(i)
@@ -286,9 +329,10 @@ fn run_error(e: TractError) -> ModelError {
 }
 
 /// Cuts the typed graph at its `cad_embedding` output (the last): the CAD plan runs the cloud
-/// inputs to the embedding, the rules plan takes the features, the mask and an embedding fed
-/// in where the CAD branch was, and gives the rule outputs. Each is optimised on its own.
-fn split_at_embedding(mut model: TypedModel) -> TractResult<(Plan, Plan)> {
+/// inputs to the embedding; the rules graph (decluttered, its length still symbolic) takes the
+/// features, the mask and an embedding fed in where the CAD branch was, and gives the rule
+/// outputs.
+fn split_at_embedding(mut model: TypedModel) -> TractResult<(Plan, TypedModel)> {
     let inputs = model.input_outlets()?.to_vec();
     let outputs = model.output_outlets()?.to_vec();
     let (&embedding, rule_outputs) = outputs
@@ -305,8 +349,10 @@ fn split_at_embedding(mut model: TypedModel) -> TractResult<(Plan, Plan)> {
     }
     model.set_input_outlets(&[inputs[0], inputs[1], fed])?;
     model.select_output_outlets(rule_outputs)?;
-    let plan = |m: TypedModel| m.into_optimized()?.into_runnable();
-    Ok((plan(cad)?, plan(model)?))
+    Ok((
+        cad.into_optimized()?.into_runnable()?,
+        model.into_decluttered()?,
+    ))
 }
 
 fn tensor_from<T: Datum + Copy>(shape: &[usize], data: Vec<T>) -> Result<Tensor, ModelError> {
