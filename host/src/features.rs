@@ -96,6 +96,44 @@ pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
         .collect()
 }
 
+/// Largest interquartile range of a steady-state reading (speed factor, or radians) for
+/// [`straight_steady_state`] to count the straights as settled.
+pub const SETTLED_SPREAD: f32 = 0.02;
+
+/// What a demonstration shows on its straight steps (corner flag 0), read from its features:
+/// the median speed over `nominal_speed`, and the median lean of the tool (the angle between
+/// its axis z, the cross product of the two 6D columns, and the plane normal to the direction
+/// of travel: positive when z leans along it, the orientation rule's sign). On straights the
+/// controller settles, so where a rule acts there these are its value: knack-core holds a
+/// velocity rule's speed to 0.1 % and an orientation rule's tilt to 1e-4 rad in steady state.
+/// Each reading is given only where the straights did settle: the middle half of the steps
+/// within [`SETTLED_SPREAD`]. Short, fast demonstrations do not (the tool's tilt is
+/// underdamped and swings over a whole L-shape arm at three times the nominal speed), nor do
+/// short straights (a T-shape's stem); on the test sets the readings given are within 0.002 of
+/// the true value.
+pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -> [Option<f32>; 2] {
+    let (speeds, leans): (Vec<f32>, Vec<f32>) = features
+        .iter()
+        .filter(|f| f[10] == 0.0)
+        .map(|f| {
+            let v = Vec3::new(f[1], f[2], f[3]);
+            let z = Vec3::new(f[4], f[5], f[6]).cross(&Vec3::new(f[7], f[8], f[9]));
+            let speed = v.norm();
+            let lean = (z.dot(&v) / speed.max(1e-6)).clamp(-1.0, 1.0).asin();
+            (speed / nominal_speed, lean)
+        })
+        .unzip();
+    [settled(speeds), settled(leans)]
+}
+
+/// The median of `values` if their interquartile range is within [`SETTLED_SPREAD`].
+fn settled(mut values: Vec<f32>) -> Option<f32> {
+    values.sort_by(f32::total_cmp);
+    let at = |q: usize| values.get(values.len() * q / 4).copied();
+    let (q1, median, q3) = (at(1)?, at(2)?, at(3)?);
+    (q3 - q1 <= SETTLED_SPREAD).then_some(median)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

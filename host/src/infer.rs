@@ -18,8 +18,8 @@
 //! the plan for a symbolic length takes 0.89 ms (BENCHMARKS.md).
 
 use crate::cloud::{Cloud, CloudSpec};
-use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
-use knack_core::{Rule, RuleKind, Target};
+use crate::features::{straight_steady_state, FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
+use knack_core::{ControlParams, Rule, RuleKind, Target};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
@@ -79,12 +79,20 @@ pub struct RuleModel {
 pub struct CadEmbedding(Tensor);
 
 /// Inferred rules (velocity, then orientation), with the probability of each chosen class.
+///
+/// The network chooses each rule's class and regresses its value. A rule it targets at
+/// straights gets the value the demonstration itself shows there instead, where the
+/// straights settled ([`straight_steady_state`]: the speed factor and the tilt read off within
+/// 0.002 on the test sets, where the network's regression is off by 0.02-0.04 on average);
+/// corners are too short to settle and keep the network's value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Inference {
     pub rules: [Rule; 2],
     pub confidence: [f32; 2],
     pub class_index: [usize; 2],
-    /// The regression values as the model gave them, before a `none` class neutralises them.
+    /// The regression values as the network gave them (what `knack eval` scores, as the
+    /// trainer does), before a `none` class neutralises them or a steady-state reading
+    /// replaces them.
     pub raw_values: [f32; 2],
 }
 
@@ -298,13 +306,16 @@ impl RuleModel {
             values.first().copied().unwrap_or(1.0),
             values.get(1).copied().unwrap_or(0.0),
         ];
-        let rule = |kind: RuleKind, class: usize, value: f32| {
+        // The demonstrations were recorded at the controller's default gains, as the training
+        // data were (the features carry absolute speeds).
+        let steady = straight_steady_state(features, ControlParams::default().nominal_speed());
+        let rule = |kind: RuleKind, class: usize, k: usize| {
             let target = TARGETS.get(class).copied().unwrap_or(Target::None);
             let (lo, hi) = kind.range();
-            let value = if target == Target::None {
-                kind.neutral()
-            } else {
-                value.clamp(lo, hi)
+            let value = match (target, steady[k]) {
+                (Target::None, _) => kind.neutral(),
+                (Target::Straight, Some(read)) => read.clamp(lo, hi),
+                _ => raw[k].clamp(lo, hi),
             };
             Rule {
                 kind,
@@ -314,8 +325,8 @@ impl RuleModel {
         };
         Ok(Inference {
             rules: [
-                rule(RuleKind::VelocityScale, vc, raw[0]),
-                rule(RuleKind::OrientationOffset, oc, raw[1]),
+                rule(RuleKind::VelocityScale, vc, 0),
+                rule(RuleKind::OrientationOffset, oc, 1),
             ],
             confidence: [vp, op],
             class_index: [vc, oc],

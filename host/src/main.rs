@@ -500,15 +500,20 @@ fn run(cli: Cli) -> Result<()> {
                 .collect::<Result<Vec<_>, _>>()?;
             let mut classes = Vec::with_capacity(data.len());
             let mut values = Vec::with_capacity(data.len());
+            let mut injected = Vec::with_capacity(data.len());
             for i in 0..data.len() {
                 let inferred =
                     model.infer_embedded(&data.features_of(i), &embeddings[data.object[i]])?;
                 classes.push(inferred.class_index);
                 values.push(inferred.raw_values);
+                injected.push(inferred.rules.map(|r| r.value));
                 bar.inc(1);
             }
             bar.finish_and_clear();
-            let m = metrics::metrics(&data.classes, &data.values, &classes, &values);
+            let m = metrics::with_injected(
+                metrics::metrics(&data.classes, &data.values, &classes, &values),
+                &metrics::metrics(&data.classes, &data.values, &classes, &injected),
+            );
             if let Some(plot) = plot {
                 let points: Vec<(usize, usize, f32, f32)> = (0..data.len())
                     .flat_map(|i| (0..2).map(move |k| (i, k)))

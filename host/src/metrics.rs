@@ -63,3 +63,16 @@ pub fn metrics(
     out.insert("combined_f1".into(), json!((f1s[0] + f1s[1]) / 2.0));
     Value::Object(out)
 }
+
+/// `network` (the metrics of the network's own values, as the trainer scores them) with an
+/// `"injected"` entry: the value MAE per rule of the rules as knack injects them
+/// (`injected`'s metrics: neutral where the class is `none`, steady-state readings on
+/// straights, see `infer::Inference`).
+pub fn with_injected(mut network: Value, injected: &Value) -> Value {
+    let mae = |name: &str| injected[name]["mae"].clone();
+    network["injected"] = json!({
+        "velocity_scale": {"mae": mae("velocity_scale")},
+        "orientation_offset": {"mae": mae("orientation_offset")},
+    });
+    network
+}
