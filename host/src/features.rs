@@ -19,6 +19,9 @@ pub const FEATURE_NAMES: [&str; FEATURES] = [
     "dt", "vx", "vy", "vz", "r00", "r10", "r20", "r01", "r11", "r21", "corner",
 ];
 
+/// The column of the corner flag (1 on steps the segmentation calls corners, else 0).
+pub const CORNER_FLAG: usize = 10;
+
 /// One trajectory sample: time, position, orientation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
@@ -114,7 +117,7 @@ pub const SETTLED_SPREAD: f32 = 0.02;
 pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
-        .filter(|f| f[10] == 0.0)
+        .filter(|f| f[CORNER_FLAG] == 0.0)
         .map(|f| {
             let v = Vec3::new(f[1], f[2], f[3]);
             let z = Vec3::new(f[4], f[5], f[6]).cross(&Vec3::new(f[7], f[8], f[9]));

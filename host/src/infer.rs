@@ -14,8 +14,9 @@
 //! padded (features and mask zero, as in a training batch, which the graph masks out exactly)
 //! to the next multiple of [`LENGTH_BUCKET`] steps, and each such length gets its plan the
 //! first time it is seen. tract picks its matrix kernels and reduction paths by the shapes it
-//! knows: on the L-shape demonstration (378 steps) a plan for 384 steps runs in 0.69 ms where
-//! the plan for a symbolic length takes 0.89 ms (BENCHMARKS.md).
+//! knows: on the L-shape demonstration (378 steps) a plan for 384 steps runs in 0.67 ms where
+//! the plan for a symbolic length took 0.86 ms (BENCHMARKS.md). There are at most as many
+//! plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::cloud::{Cloud, CloudSpec};
 use crate::features::{straight_steady_state, FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
