@@ -54,13 +54,14 @@ def gather(points, index):
 
 def max_over(x, dim):
     """`x.amax(dim)` for x [B, centroids, samples, C] and dim 2 (or [B, centroids, C] and dim 1),
-    as a max pool over channels-first data: the same numbers, max being exact. tract runs
-    ReduceMax one output element at a time (about 0.2 µs each, a third of the whole model's
-    time over SA1's 16k outputs); MaxPool it runs in one scan."""
+    as a max pool with the centroids as channels and a (samples, 1) kernel: the same numbers,
+    max being exact, and no transpose (C stays the innermost axis, which the pool runs along).
+    tract runs ReduceMax one output element at a time (about 0.2 µs each, a third of the whole
+    model's time over SA1's 16k outputs); this pool it runs in one scan, ten times faster than
+    the channels-first pool of the permuted tensor it replaced (0.16 against 1.6 ms per pool)."""
     if dim == 1:
         return max_over(x.unsqueeze(1), 2).squeeze(1)
-    pooled = torch.nn.functional.max_pool2d(x.permute(0, 3, 1, 2), (1, int(x.shape[2])))
-    return pooled.squeeze(-1).transpose(1, 2)
+    return torch.nn.functional.max_pool2d(x, (int(x.shape[2]), 1)).squeeze(2)
 
 
 def mlp(widths):
