@@ -12,7 +12,8 @@ condition on the workpiece (the paper says the same). Sampling sizes (1024 point
 centroids, 32 / 64 samples, radii 0.2 / 0.4) are the paper's.
 
 Input normalisation (dt and velocity z-scored with training statistics) and the de-normalisation
-of the regression targets are buffers inside the graph, so the ONNX model takes raw features.
+of the regression targets are buffers inside the graph, so the ONNX model takes raw features;
+the z-scoring is folded into the first conv (`TrajectoryEncoder.first_conv`).
 
 Added: the Rust segmentation's corner flag as an 11th feature, and three channels derived inside
 the graph from the features, z-scored like the others (14 channels into the first conv): log(dt), the speed |v|, and the lean z·v/|v| (the tool axis,
@@ -126,12 +127,22 @@ class TrajectoryEncoder(nn.Module):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each
         # sequence computes alone (what the Rust side runs, one demonstration at a time).
         m = mask.unsqueeze(1)
-        h = ((derived(features) - self.mean) / self.std).transpose(1, 2) * m
-        for conv in self.convs:
+        h = torch.cat([derived(features).transpose(1, 2) * m, m], 1)
+        h = torch.relu(nn.functional.conv1d(h, *self.first_conv(), padding=1)) * m
+        for conv in self.convs[1:]:
             h = torch.relu(conv(h)) * m
         corner = m * features[..., CORNER].unsqueeze(1)
         straight = m - corner
         return torch.cat([means(h, m, corner, straight), peaks(h, corner, straight)], -1)
+
+    def first_conv(self):
+        """The first conv's weight and bias with the z-scoring folded in: (x - mean) / std
+        through W is x through W / std plus the mask (an extra channel, 0 on padding like the
+        z-scored padding it replaces) through -sum_c W mean / std. The same function, one
+        broadcast Sub and Mul over the whole demonstration fewer (tract: 8 % of its time)."""
+        conv = self.convs[0]
+        w = conv.weight / self.std[:, None]
+        return torch.cat([w, -(w * self.mean[:, None]).sum(1, keepdim=True)], 1), conv.bias
 
 
 def means(h, *weights):
