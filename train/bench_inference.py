@@ -1,7 +1,7 @@
 """Inference latency of one demonstration: tract (through knack's Rust code) against
 onnxruntime (single-threaded, and at its default threading), same model, same input, one run.
 
-    python train/bench_inference.py MODEL.onnx DATA_DIR [RUNS]
+    python train/bench_inference.py MODEL.onnx DATA_DIR [RUNS [ROUNDS]]
 
 Three parts are timed for each engine: the whole model (cloud and demonstration), the
 demonstration alone (the graph from features, mask and the CAD embedding to the rules, the
@@ -60,26 +60,45 @@ def time_ort(path, feed, runs, threads):
     return float(np.median(times)), float(np.percentile(times, 99))
 
 
-def main():
-    model, data = sys.argv[1], sys.argv[2]
-    runs = int(sys.argv[3]) if len(sys.argv) > 3 else 200
+ENGINES = ("tract", "onnxruntime (1 thread)", "onnxruntime (default threads)")
+
+
+def one_round(model, data, paths, feed, runs):
+    """Every engine on every part once, back to back: {(engine, part): (median, p99)}."""
     root = Path(__file__).resolve().parent.parent
     tract = subprocess.run([str(root / "target/release/infer_latency"), model, data, str(runs)],
                            check=True, capture_output=True, text=True).stdout
-    rows = [json.loads(line) for line in tract.splitlines()]
+    got = {("tract", r["part"]): (r["median_ms"], r["p99_ms"]) for r in map(json.loads, tract.splitlines())}
+    for threads, engine in zip((1, 0), ENGINES[1:]):
+        for part, path in paths.items():
+            got[(engine, part)] = time_ort(path, feed, runs, threads)
+    return got
+
+
+def main():
+    """Rounds of every engine back to back, so that each round's ratios are measured under the
+    same load: per engine and part the median over rounds of the medians (and of the p99s), and
+    the median over rounds of tract's median over each onnxruntime's."""
+    model, data = sys.argv[1], sys.argv[2]
+    runs = int(sys.argv[3]) if len(sys.argv) > 3 else 200
+    rounds = int(sys.argv[4]) if len(sys.argv) > 4 else 5
     feed = inputs(data)
     with tempfile.TemporaryDirectory() as workdir:
         paths = parts(model, workdir)
         whole = ort.InferenceSession(model, providers=["CPUExecutionProvider"])
         feed["cad_embedding"] = whole.run(["cad_embedding"], {k: feed[k] for k in INPUTS})[0]
-        for threads, label in ((1, "onnxruntime (1 thread)"), (0, "onnxruntime (default threads)")):
-            for part, path in paths.items():
-                median, p99 = time_ort(path, feed, runs, threads)
-                rows.append({"engine": label, "part": part, "steps": feed["features"].shape[1], "runs": runs,
-                             "median_ms": median, "p99_ms": p99})
-    for r in rows:
-        print(f"{r['engine']:30} {r['part']:14} steps {r['steps']:5}  median {r['median_ms']:.3f} ms  "
-              f"p99 {r['p99_ms']:.3f} ms")
+        results = [one_round(model, data, paths, feed, runs) for _ in range(rounds)]
+    steps = feed["features"].shape[1]
+    print(f"{Path(model).name}: {steps} steps, {rounds} rounds of {runs} runs")
+    for part in paths:
+        for engine in ENGINES:
+            medians = [r[(engine, part)][0] for r in results]
+            p99s = [r[(engine, part)][1] for r in results]
+            print(f"  {part:14} {engine:30} median {np.median(medians):.3f} ms (rounds {min(medians):.3f}"
+                  f"-{max(medians):.3f})  p99 {np.median(p99s):.3f} ms")
+        for engine in ENGINES[1:]:
+            ratios = [r[("tract", part)][0] / r[(engine, part)][0] for r in results]
+            print(f"  {part:14} tract / {engine:22} {np.median(ratios):.2f} (rounds {min(ratios):.2f}-{max(ratios):.2f})")
 
 
 if __name__ == "__main__":
