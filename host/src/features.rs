@@ -99,7 +99,7 @@ pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
         .collect()
 }
 
-/// Largest interquartile range of a steady-state reading (speed factor, or radians) for
+/// Largest spread of the middle 40 % of a steady-state reading (speed factor, or radians) for
 /// [`straight_steady_state`] to count the straights as settled.
 pub const SETTLED_SPREAD: f32 = 0.02;
 
@@ -109,7 +109,7 @@ pub const SETTLED_SPREAD: f32 = 0.02;
 /// of travel: positive when z leans along it, the orientation rule's sign). On straights the
 /// controller settles, so where a rule acts there these are its value: knack-core holds a
 /// velocity rule's speed to 0.1 % and an orientation rule's tilt to 1e-4 rad in steady state.
-/// Each reading is given only where the straights did settle: the middle half of the steps
+/// Each reading is given only where the straights did settle: the middle 40 % of the steps
 /// within [`SETTLED_SPREAD`]. Short, fast demonstrations do not (the tool's tilt is
 /// underdamped and swings over a whole L-shape arm at three times the nominal speed), nor do
 /// short straights (a T-shape's stem); on the test sets the readings given are within 0.002 of
@@ -129,12 +129,14 @@ pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -
     [settled(speeds), settled(leans)]
 }
 
-/// The median of `values` if their interquartile range is within [`SETTLED_SPREAD`].
+/// The median of `values` if the middle 40 % of them (30th to 70th percentile) lie within
+/// [`SETTLED_SPREAD`]: the median is then on the plateau, however long the ramps into it (a
+/// straight run at three times the nominal speed spends a quarter of its steps getting there).
 fn settled(mut values: Vec<f32>) -> Option<f32> {
     values.sort_by(f32::total_cmp);
-    let at = |q: usize| values.get(values.len() * q / 4).copied();
-    let (q1, median, q3) = (at(1)?, at(2)?, at(3)?);
-    (q3 - q1 <= SETTLED_SPREAD).then_some(median)
+    let at = |tenths: usize| values.get(values.len() * tenths / 10).copied();
+    let (low, median, high) = (at(3)?, at(5)?, at(7)?);
+    (high - low <= SETTLED_SPREAD).then_some(median)
 }
 
 #[cfg(test)]

@@ -24,9 +24,9 @@ fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {
     }
 }
 
-/// Every reading given is within 0.002 of the rule. The L-shape's and the window's straights
-/// settle at all but three times the nominal speed (where the tilt still swings, and on the
-/// L-shape the speed still climbs); this T-shape's short straights never do.
+/// Every reading given is within 0.002 of the rule. The window's straights settle at every
+/// speed, the L-shape's at all but three times the nominal (where the tilt still swings and the
+/// speed still climbs); this T-shape's short straights settle only in speed, below nominal.
 #[test]
 fn straight_rules_read_back_where_the_straights_settle() {
     use RuleKind::{OrientationOffset, VelocityScale};
@@ -53,7 +53,7 @@ fn straight_rules_read_back_where_the_straights_settle() {
             }
         }
     }
-    assert!(given >= 13, "only {given} of 24 readings given");
+    assert!(given >= 16, "only {given} of 24 readings given");
 }
 
 #[test]
