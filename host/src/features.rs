@@ -113,7 +113,7 @@ pub const SETTLED_SPREAD: f32 = 0.02;
 /// within [`SETTLED_SPREAD`]. Short, fast demonstrations do not (the tool's tilt is
 /// underdamped and swings over a whole L-shape arm at three times the nominal speed), nor do
 /// short straights (a T-shape's stem); on the test sets the readings given are within 0.002 of
-/// the true value.
+/// the true speed factor and 0.007 rad of the true tilt.
 pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
