@@ -37,8 +37,9 @@ regression it cost precision: window validation velocity MAE 0.063 without again
 after 12 epochs each.
 
 Written for tract: the masked means are one MatMul (`means`), the class maxima one Mul and one
-ReduceMax (`peaks`), and the PointNet++ maxima a MaxPool (`max_over`): the same numbers as
-sums and amax, in ops tract runs fast.
+ReduceMax (`peaks`), the PointNet++ maxima a MaxPool (`max_over`), the gathers' flat index
+int32 (`gather`) and the centre subtraction element by element (`SetAbstraction`): the same
+numbers as sums, amax and broadcasting, in ops tract runs fast.
 """
 import torch
 from torch import nn
@@ -46,11 +47,13 @@ from torch import nn
 
 def gather(points, index):
     """points [B, N, C], index [B, ...] -> [B, ..., C], as one flat Gather (exports to ONNX
-    Gather on axis 0, which tract runs)."""
+    Gather on axis 0, which tract runs). The flat index is int32: tract takes int64 index
+    arithmetic for shape arithmetic and casts every index through its symbolic integer type and
+    back (0.34 ms of the CAD branch's 4.8)."""
     b, n, c = points.shape
-    offset = (torch.arange(b, dtype=index.dtype, device=index.device) * n).reshape((b,) + (1,) * (index.dim() - 1))
+    offset = (torch.arange(b, dtype=torch.int32, device=index.device) * n).reshape((b,) + (1,) * (index.dim() - 1))
     flat = points.reshape(b * n, c)
-    return flat[(index + offset).reshape(-1)].reshape(index.shape + (c,))
+    return flat[(index.to(torch.int32) + offset).reshape(-1)].reshape(index.shape + (c,))
 
 
 def max_over(x, dim):
@@ -78,10 +81,12 @@ class SetAbstraction(nn.Module):
         self.mlp = mlp([in_features + 3] + list(widths))
 
     def forward(self, xyz, features, centroids, groups):
-        centre = gather(xyz, centroids)
-        local = gather(xyz, groups) - centre.unsqueeze(2)
+        # Each group member's own copy of its centre, so the subtraction is element by element:
+        # tract runs the broadcast over a 3-wide axis at 8 ns an element (0.6 ms of the branch).
+        own_centre = centroids.unsqueeze(-1) + torch.zeros_like(groups)
+        local = gather(xyz, groups) - gather(xyz, own_centre)
         grouped = local if features is None else torch.cat([local, gather(features, groups)], -1)
-        return centre, max_over(self.mlp(grouped), 2)
+        return gather(xyz, centroids), max_over(self.mlp(grouped), 2)
 
 
 class CadEncoder(nn.Module):
