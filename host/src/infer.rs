@@ -83,8 +83,9 @@ pub struct CadEmbedding(Tensor);
 ///
 /// The network chooses each rule's class and regresses its value. A rule it targets at
 /// straights gets the value the demonstration itself shows there instead, where the
-/// straights settled ([`straight_steady_state`]: the speed factor and the tilt read off within
-/// 0.002 on the test sets, where the network's regression is off by 0.02-0.04 on average);
+/// straights settled ([`straight_steady_state`]: on the test sets the speed factor read off
+/// within 0.002 and the tilt within 0.007 rad, where the network's regression is off by
+/// 0.007-0.04 on average);
 /// corners are too short to settle and keep the network's value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Inference {
