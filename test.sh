@@ -1,69 +1,104 @@
 #!/usr/bin/env bash
 # Every check knack has, on a fresh machine: installs what it needs, then format, lints, the
-# core's firmware builds, and every test (the firmware digest test runs QEMU).
+# core's firmware builds, and every test (the firmware digest test runs QEMU, the live tests run
+# controller and host processes over real shared memory), the trainer's round trip through
+# tract, and `knack demo`.
+#
+# One build serves the lints, the tests and the binaries: the workspace is compiled once, in
+# the release profile, with clippy as the compiler's wrapper for knack's own crates (clippy
+# lints them during the build that also produces the test and release binaries).
 set -euo pipefail
 cd "$(dirname "$0")"
-
-step() { printf '\n== %s\n' "$*"; }
 
 # One clean build: incremental caches would only take disk.
 export CARGO_INCREMENTAL=0
 df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
 
-step "toolchain"
+started=$(date +%s)
+stage_name=""
+stage_started=$started
+times=()
+stage() {
+  local now
+  now=$(date +%s)
+  if [ -n "$stage_name" ]; then
+    times+=("$(printf '%5d s  %s' $((now - stage_started)) "$stage_name")")
+    printf '== %s: %d s\n' "$stage_name" $((now - stage_started))
+  fi
+  stage_name="$*"
+  stage_started=$now
+  [ -n "$stage_name" ] && printf '\n== %s\n' "$stage_name"
+  return 0
+}
+summary() {
+  stage ""
+  printf '\nstage times:\n'
+  printf '%s\n' "${times[@]}"
+  printf '%5d s  in all\n' $(($(date +%s) - started))
+}
+
+stage "toolchain"
 rustup target add thumbv7em-none-eabihf >/dev/null
 rustup component add rustfmt clippy >/dev/null 2>&1 || true
+clippy_driver="$(dirname "$(rustup which cargo)")/clippy-driver"
 
 # Debian packages: QEMU for the firmware test, DejaVu Sans for plot text.
 missing=()
 command -v qemu-system-arm >/dev/null || missing+=(qemu-system-arm)
 [ -f /usr/share/fonts/truetype/dejavu/DejaVuSans.ttf ] || missing+=(fonts-dejavu-core)
 if [ ${#missing[@]} -gt 0 ]; then
-  step "installing ${missing[*]} (Debian)"
+  stage "installing ${missing[*]} (Debian)"
   sudo_=""; [ "$(id -u)" -eq 0 ] || sudo_="sudo"
   $sudo_ apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo_ apt-get install -y -qq "${missing[@]}" >/dev/null
 fi
 qemu-system-arm --version | head -1
 
-step "python environment (train/.venv, pinned in train/pyproject.toml)"
+stage "python environment (train/.venv, pinned in train/pyproject.toml)"
 if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime" 2>/dev/null; then
   python3 -m venv train/.venv
   train/.venv/bin/pip install -q --upgrade pip
   train/.venv/bin/pip install -q -e train
 fi
 
-step "format"
+stage "format"
 cargo fmt --all -- --check
 (cd firmware && cargo fmt -- --check)
 
-step "clippy (host, -D warnings)"
-cargo clippy --workspace --all-targets --locked -- -D warnings
-
-step "knack-core for thumbv7em-none-eabihf (default features, every feature; no std, no dev-deps)"
+stage "knack-core for thumbv7em-none-eabihf (default features, every feature; no std, no dev-deps; clippy)"
 cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked
 cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
 cargo clippy -p knack-core --target thumbv7em-none-eabihf --all-features --locked -- -D warnings
 (cd firmware && cargo clippy --release --locked -- -D warnings)
 
-step "tests"
-cargo test --workspace --locked
+# clippy-driver as the workspace's compiler wrapper: knack's crates are linted (-D warnings)
+# while they are compiled for real; dependencies are compiled by rustc as usual.
+export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
+export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
-step "trainer smoke: a few dozen samples, two epochs, ONNX export, run by tract through knack eval"
+stage "build: every target of the workspace, release profile, linted by clippy"
+cargo test --workspace --all-targets --release --locked --no-run
+
+stage "tests"
+cargo test --workspace --release --locked
+
+knack=target/release/knack
+test -x target/release/knack-controller
+
+stage "trainer smoke: a few dozen samples, two epochs, ONNX export, run by tract through knack eval"
 smoke=$(mktemp -d)
 trap 'rm -rf "$smoke"' EXIT
-cargo build --release --locked -p knack-host
-knack=target/release/knack
 $knack generate --family lshape --count 48 --demos-per-object 4 --seed 5 --out "$smoke/data"
 train/.venv/bin/python -m knack_train.train --data "$smoke/data" --out "$smoke/model/smoke" --epochs 2 --threads 2
 $knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test > "$smoke/rust.json"
 train/.venv/bin/python -m knack_train.compare "$smoke/model/smoke.metrics.json" "$smoke/rust.json"
 echo "smoke: 1 passed, 0 failed"
 
-step "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
+stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
 $knack demo --out "$smoke/demo"
 for f in demo_lshape.csv window_path.csv window_live.csv record.json transfer.png demonstration.png; do
   test -s "$smoke/demo/$f" || { echo "demo: $f missing"; exit 1; }
 done
 echo "demo: 1 passed, 0 failed"
 du -sh target | awk '{print "target/: " $1}'
+summary

@@ -2,7 +2,7 @@
 //! and arcs at 2 mm spacing, one million points in all.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use knack_host::segment::Segmenter;
+use knack_geometry::Segmenter;
 use std::hint::black_box;
 
 fn path(points: usize) -> (Vec<[f64; 3]>, Vec<u16>) {

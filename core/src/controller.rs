@@ -1,6 +1,7 @@
 //! The control tick: lookahead, rules, PD wrench, RK4.
 
 use crate::body::{BodyState, Dynamics, Wrench};
+use crate::digest::Fnv64;
 use crate::geometry::{rotation_vector, Pose, Quat, Vec3};
 use crate::params::{ControlParams, ParamError};
 use crate::path::{Path, SegmentClass};
@@ -138,6 +139,26 @@ impl Controller {
             force: force * scale,
             torque: torque * scale,
         }
+    }
+}
+
+impl Fnv64 {
+    /// Mixes in every field of a controller output sample.
+    pub fn write_output(&mut self, o: &Output) {
+        self.write(&o.tick.to_le_bytes());
+        self.write_f32s(o.pose.position.iter());
+        self.write_f32s(o.pose.orientation.coords.iter());
+        self.write_f32s(o.velocity.iter());
+        self.write_f32s(o.angular_velocity.iter());
+        self.write_f32(o.speed);
+        self.write_f32s(o.reference.position.iter());
+        self.write_f32s(o.reference.orientation.coords.iter());
+        self.write(&[
+            o.segment.map_or(0xff, |s| s as u8),
+            o.rules_acted.bits(),
+            u8::from(o.done),
+        ]);
+        self.write(&o.stroke.to_le_bytes());
     }
 }
 

@@ -67,6 +67,6 @@ pub use controller::{Controller, Output};
 pub use digest::Fnv64;
 pub use geometry::{angle_between, axis_angle, nlerp, rotation_vector, Pose, Quat, Vec3};
 pub use params::{ControlParams, ParamError, RigidBody};
-pub use path::{Path, PathError, SegmentClass, Waypoint};
+pub use path::{Path, PathError, SegmentClass, Waypoint, UNIT_QUATERNION_TOLERANCE};
 pub use pursuit::MAX_SEARCH;
 pub use rules::{Effect, Rule, RuleError, RuleKind, RuleMask, RuleSet, Target, MAX_RULES};

@@ -55,7 +55,8 @@ pub enum PathError {
         /// Waypoint index.
         index: usize,
     },
-    /// The quaternion's norm is off 1 by more than 1e-3 (it is renormalised within that).
+    /// The quaternion's norm is off 1 by more than [`UNIT_QUATERNION_TOLERANCE`] (it is
+    /// renormalised within that).
     NotUnitQuaternion {
         /// Waypoint index.
         index: usize,
@@ -100,6 +101,10 @@ impl core::fmt::Display for PathError {
         }
     }
 }
+
+/// Largest |‖q‖ − 1| of a waypoint quaternion accepted (it is renormalised within it). Readers
+/// of path and trajectory files use the same bound.
+pub const UNIT_QUATERNION_TOLERANCE: f32 = 1e-3;
 
 /// Distance below which two consecutive waypoints are one (metres).
 const MIN_SPACING_M: f32 = 1e-6;
@@ -276,6 +281,15 @@ impl<const N: usize> Path<N> {
     }
 }
 
+impl Fnv64 {
+    pub(crate) fn write_waypoint(&mut self, w: &Waypoint) {
+        self.write_f32s(w.position.iter());
+        self.write_f32s(w.orientation.coords.iter());
+        self.write(&w.stroke.to_le_bytes());
+        self.write(&[w.segment as u8]);
+    }
+}
+
 fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
     let q = w.orientation.quaternion();
     let finite = w
@@ -290,7 +304,7 @@ fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
         return Err(PathError::OutOfRange { index });
     }
     let norm = q.norm();
-    if (norm - 1.0).abs() > 1e-3 {
+    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
         return Err(PathError::NotUnitQuaternion { index });
     }
     w.orientation = Quat::new_unchecked(q / norm);

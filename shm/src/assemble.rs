@@ -40,6 +40,12 @@ impl<const N: usize> PathAssembler<N> {
         &self.ready
     }
 
+    /// The last completed path's box, for a caller to swap with its own (no copy, no
+    /// allocation); [`Self::path`] then returns what the caller left there.
+    pub fn completed_mut(&mut self) -> &mut Box<Path<N>> {
+        &mut self.ready
+    }
+
     fn take(&mut self, c: &PathChunk) -> Result<Option<u64>, WireError> {
         if c.format != crate::wire::FORMAT {
             return Err(WireError::Format { got: c.format });

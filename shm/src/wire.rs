@@ -8,7 +8,7 @@ use iceoryx2::prelude::ZeroCopySend;
 use knack_core::{Output, Rule, RuleKind, RuleSet, SegmentClass, Target, Waypoint, MAX_RULES};
 
 /// Wire format version carried by every message.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 /// Waypoints per path chunk.
 pub const CHUNK: usize = 256;
 
@@ -16,7 +16,7 @@ pub const CHUNK: usize = 256;
 /// 2 none (inactive).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireRule/1")]
+#[type_name("knack::WireRule/2")]
 pub struct WireRule {
     pub kind: u32,
     pub target: u32,
@@ -26,7 +26,7 @@ pub struct WireRule {
 /// A complete rule set with its sequence number (which the controller logs when it applies it).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RuleSetMessage/1")]
+#[type_name("knack::RuleSetMessage/2")]
 pub struct RuleSetMessage {
     pub format: u32,
     /// Rules used out of `rules`.
@@ -40,7 +40,7 @@ pub struct RuleSetMessage {
 /// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireWaypoint/1")]
+#[type_name("knack::WireWaypoint/2")]
 pub struct WireWaypoint {
     pub position: [f32; 3],
     pub orientation: [f32; 4],
@@ -51,7 +51,7 @@ pub struct WireWaypoint {
 /// Chunk `index` of `chunks` of tagged path `path_id` (`total` waypoints in all).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("knack::PathChunk/1")]
+#[type_name("knack::PathChunk/2")]
 pub struct PathChunk {
     pub format: u32,
     pub index: u32,
@@ -79,14 +79,17 @@ pub mod fault {
 /// What the controller did this tick; published every tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Telemetry/1")]
+#[type_name("knack::Telemetry/2")]
 pub struct Telemetry {
     pub format: u32,
     /// [`fault`] bits.
     pub faults: u32,
+    /// The controller's rate: `tick / rate_hz` is the time of the sample, seconds.
+    pub rate_hz: u32,
+    pub reserved: u32,
     /// Ticks of the loop since the controller started.
     pub loop_tick: u64,
-    /// Ticks of the core controller since the current path's controller was made.
+    /// Ticks of the core controller since it was made (when the first path arrived).
     pub tick: u64,
     /// Sequence of the rule set in force (0: none yet).
     pub rule_sequence: u64,
@@ -98,7 +101,7 @@ pub struct Telemetry {
     pub velocity: [f32; 3],
     pub speed: f32,
     pub stroke: u32,
-    /// 0 straight, 1 corner, 2 none (transit, done or idle).
+    /// 0 straight, 1 corner, 2 none (transit, done or idle): see [`Telemetry::segment_class`].
     pub segment: u32,
     pub rules_acted: u32,
     pub done: u32,
@@ -111,7 +114,7 @@ pub struct Telemetry {
 /// Liveness of the host, published periodically.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Heartbeat/1")]
+#[type_name("knack::Heartbeat/2")]
 pub struct Heartbeat {
     pub format: u32,
     pub reserved: u32,
@@ -186,6 +189,14 @@ fn segment_code(segment: Option<SegmentClass>) -> u32 {
     }
 }
 
+fn segment_of(code: u32) -> Option<SegmentClass> {
+    match code {
+        0 => Some(SegmentClass::Straight),
+        1 => Some(SegmentClass::Corner),
+        _ => None,
+    }
+}
+
 impl RuleSetMessage {
     /// The message for `rules` (at most [`MAX_RULES`], which a `RuleSet` guarantees).
     pub fn new(sequence: u64, rules: &RuleSet, sent_ns: u64) -> Self {
@@ -252,11 +263,10 @@ impl WireWaypoint {
 
     /// The waypoint, with its codes checked (the path checks the numbers as it takes it).
     pub fn waypoint(&self, index: usize) -> Result<Waypoint, WireError> {
-        let segment = match self.segment {
-            0 => SegmentClass::Straight,
-            1 => SegmentClass::Corner,
-            code => return Err(WireError::Segment { index, code }),
-        };
+        let segment = segment_of(self.segment).ok_or(WireError::Segment {
+            index,
+            code: self.segment,
+        })?;
         let stroke = u16::try_from(self.stroke).map_err(|_| WireError::Stroke {
             index,
             stroke: self.stroke,
@@ -301,10 +311,12 @@ impl PathChunk {
 }
 
 impl Telemetry {
-    /// Telemetry for one tick of the core (`output`) or of an idle loop (`None`).
-    pub fn new(loop_tick: u64, output: Option<&Output>) -> Self {
+    /// Telemetry for one tick of the core (`output`) or of an idle loop (`None`) of a controller
+    /// at `rate_hz`.
+    pub fn new(loop_tick: u64, rate_hz: u32, output: Option<&Output>) -> Self {
         let mut t = Self {
             format: FORMAT,
+            rate_hz,
             loop_tick,
             segment: 2,
             ..Self::default()
@@ -323,5 +335,12 @@ impl Telemetry {
             t.tilt = knack_core::angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
         }
         t
+    }
+}
+
+impl Telemetry {
+    /// The segment class at the lookahead (`None` in transit, when done, and while idle).
+    pub fn segment_class(&self) -> Option<SegmentClass> {
+        segment_of(self.segment)
     }
 }

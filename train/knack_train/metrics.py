@@ -1,4 +1,4 @@
-"""The metrics of INTERFACE.md, defined once (the Rust `knack eval` implements the same):
+"""The metrics of docs/formats.md, defined once (the Rust `knack eval` implements the same):
 macro F1 over straight / corner / none per rule (a class absent from both truth and prediction
 is left out of the mean), MAE per rule over samples whose true class is not none, and the
 combined F1 as the mean of the two rules' macro F1."""

@@ -1,4 +1,4 @@
-"""The paper's network (REFERENCE.md), narrowed to train on two CPU cores.
+"""The paper's network (docs/design.md), narrowed to train on two CPU cores.
 
 Structure as in the paper: a 1D-conv trajectory encoder (14 -> 64 -> 128 -> 64, kernel 3,
 ReLU, masked mean pooling; see below for the channels and the pooling per segment class); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with

@@ -2,7 +2,7 @@
 
     python -m knack_train.train --data DATA --out models/NAME [--epochs N] [--zero-shot D ...]
 
-writes NAME.onnx, NAME.metrics.json (test metrics, INTERFACE.md format, plus zero-shot sets)
+writes NAME.onnx, NAME.metrics.json (test metrics, docs/formats.md format, plus zero-shot sets)
 and NAME.pt (the selected checkpoint).
 """
 import argparse

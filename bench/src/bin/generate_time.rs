@@ -1,10 +1,10 @@
 //! Dataset generation wall time: the paper's full L-shape set (10,000 demonstrations) through
-//! `knack_host::dataset::generate`, on every core rayon finds.
+//! `knack_learning::dataset::generate`, on every core rayon finds.
 //!
 //! `cargo run --release -p knack-bench --bin generate_time -- [COUNT]`
 
-use knack_host::dataset::{generate, Spec};
-use knack_host::workpiece::Family;
+use knack_geometry::Family;
+use knack_learning::dataset::{generate, Spec};
 use std::time::Instant;
 
 fn main() -> anyhow::Result<()> {
@@ -17,7 +17,7 @@ fn main() -> anyhow::Result<()> {
         demos_per_object: 10,
     };
     let started = Instant::now();
-    let summary = generate(&spec, &dir, &indicatif::ProgressBar::hidden())?;
+    let summary = generate(&spec, &dir, &|_| {})?;
     let seconds = started.elapsed().as_secs_f64();
     std::fs::remove_dir_all(&dir)?;
     println!(

@@ -7,8 +7,8 @@
 //! `train/bench_inference.py` runs this and onnxruntime on the same model, input and cut, in
 //! one run.
 
-use knack_host::dataset::read_split;
-use knack_host::infer::RuleModel;
+use knack_learning::dataset::read_split;
+use knack_learning::RuleModel;
 use std::path::Path;
 use std::time::Instant;
 

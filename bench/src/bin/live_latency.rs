@@ -12,7 +12,7 @@
 
 use anyhow::{ensure, Context, Result};
 use knack_core::{Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
-use knack_host::realtime::{now_ns, realtime_setup, RateClock};
+use knack_live::realtime::{now_ns, realtime_setup, RateClock};
 use knack_shm::{drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage, FORMAT};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -119,7 +119,7 @@ fn main() -> Result<()> {
         "controller exited with {}",
         out.status
     );
-    let report: knack_host::live::controller::Report = serde_json::from_slice(&out.stdout)?;
+    let report: knack_live::controller::Report = serde_json::from_slice(&out.stdout)?;
     println!(
         "real-time setup (controller): {}",
         report.realtime.join("; ")

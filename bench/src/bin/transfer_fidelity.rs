@@ -8,15 +8,14 @@
 //! (5 % of nominal, 0.02 rad); each trial outside them is described on standard error.
 
 use knack_core::{ControlParams, RuleSet};
-use knack_host::dataset::{demonstrate, draw_rules};
-use knack_host::infer::RuleModel;
-use knack_host::io::to_path;
-use knack_host::segment::Segmenter;
-use knack_host::simulate::simulate;
-use knack_host::transfer::{fidelity, profile, transfer};
-use knack_host::workpiece::{workpiece, Family};
+use knack_geometry::{workpiece, Family, Segmenter};
+use knack_learning::dataset::{demonstrate, draw_rules};
+use knack_learning::transfer::{fidelity, profile, transfer};
+use knack_learning::RuleModel;
+use knack_live::host_path;
+use knack_live::simulate::{simulate_all, DEMONSTRATION_GIVE_UP_SECONDS};
 use rand::SeedableRng;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 fn quantile(v: &mut [f32], q: f64) -> f32 {
     v.sort_by(f32::total_cmp);
@@ -47,18 +46,17 @@ fn main() -> anyhow::Result<()> {
             let drawn = draw_rules(&mut rng);
             let truth = RuleSet::new(&drawn)?;
             let demo_part = workpiece(source, seed);
-            let demo_path = to_path(
-                Path::new("<demo>"),
-                &Segmenter::default().tag(&demo_part.path()),
-            )?;
+            let demo_path = host_path(&Segmenter::default().tag(&demo_part.path()))?;
             let demo = demonstrate(&*demo_path, &truth)?;
             let new_part = workpiece(target, seed + 7);
-            let new_path = to_path(
-                Path::new("<new>"),
-                &Segmenter::default().tag(&new_part.path()),
+            let new_path = host_path(&Segmenter::default().tag(&new_part.path()))?;
+            let (inferred, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path)?;
+            let reference = simulate_all(
+                &*new_path,
+                &truth,
+                ControlParams::default(),
+                DEMONSTRATION_GIVE_UP_SECONDS,
             )?;
-            let (inferred, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path, 0)?;
-            let reference = simulate(&*new_path, &truth, ControlParams::default(), 20_000.0)?;
             let (s, t) = fidelity(&profile(&refined), &profile(&reference));
             let within = s / nominal <= 0.05 && t <= 0.02;
             ok += usize::from(within);

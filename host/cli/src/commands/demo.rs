@@ -1,0 +1,232 @@
+//! `knack demo`: the whole system in one command. A demonstration on an L-shape (simulated with
+//! known rules), rules inferred from it by the bundled model, a window's path segmented, a
+//! controller process started, the rules and the path streamed to it over shared memory, the
+//! refined run compared with the truth, and the controller's record replayed offline.
+
+use crate::plot::{self, Trace};
+use anyhow::{ensure, Context, Result};
+use knack_core::Output;
+use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target, Waypoint};
+use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
+use knack_formats::{output, path_csv, rules_to_json, write_obj};
+use knack_geometry::{workpiece, Family, Segmenter};
+use knack_learning::transfer::{samples, Fidelity};
+use knack_learning::RuleModel;
+use knack_live::controller::Report;
+use knack_live::host::{self, Feed};
+use knack_live::host_path;
+use knack_live::record::RecordFile;
+use knack_live::simulate::{simulate_all, GIVE_UP_SECONDS};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+/// The expert's rules the demonstration is made with.
+pub const TRUE_RULES: [Rule; 2] = [
+    Rule {
+        kind: RuleKind::VelocityScale,
+        target: Target::Corner,
+        value: 0.5,
+    },
+    Rule {
+        kind: RuleKind::OrientationOffset,
+        target: Target::Straight,
+        value: 0.3,
+    },
+];
+/// Workpiece seeds of the demonstration and of the new part.
+const SEEDS: (u64, u64) = (3, 3);
+/// The new part's path is cut where it reaches this length, metres, so that the live run
+/// lasts about half a minute at 1 kHz in real time.
+const LIVE_PATH_M: f32 = 1.3;
+
+/// The L-shape model of `models/`, built into the binary so that `knack demo` runs wherever
+/// the binary is.
+const BUNDLED_MODEL: &[u8] = include_bytes!("../../../../models/lshape.onnx");
+
+/// The whole system at once: infer rules from an L-shape demonstration with the bundled
+/// model, start a controller process, stream the rules and a window's path to it over shared
+/// memory, and report inferred against true rules, transfer fidelity and loop jitter.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Folder for the demo's files and plots (made if missing).
+    #[arg(long, default_value = "out/demo", value_name = "DIR")]
+    out: PathBuf,
+    /// Rule-inference model (ONNX) [default: the L-shape model built into knack].
+    #[arg(long, value_name = "MODEL.onnx")]
+    model: Option<PathBuf>,
+}
+
+fn write_trajectory(file: &Path, outputs: &[Output], rate_hz: u32) -> Result<()> {
+    output::write_to(file, |w| {
+        let mut csv = TrajectoryWriter::new(w, rate_hz, 1)?;
+        outputs.iter().try_for_each(|o| csv.row(&Row::from(o)))?;
+        csv.finish().map(drop)
+    })?;
+    Ok(())
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let out = args.out.as_path();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let model = match &args.model {
+        Some(file) => RuleModel::load(file)?,
+        None => RuleModel::from_bytes(BUNDLED_MODEL, Path::new("<bundled lshape.onnx>"))?,
+    };
+    let truth = RuleSet::new(&TRUE_RULES)?;
+    let params = ControlParams::default();
+    let segmenter = Segmenter::default();
+
+    let demo_part = workpiece(Family::Lshape, SEEDS.0);
+    let demo_path = host_path(&segmenter.tag(&demo_part.path()))?;
+    let demo = simulate_all(&*demo_path, &truth, params, GIVE_UP_SECONDS)?;
+    write_trajectory(&out.join("demo_lshape.csv"), &demo, params.rate_hz)?;
+    write_obj(&out.join("lshape.obj"), &demo_part.mesh)?;
+    let inferred = model.infer_demonstration(&samples(&demo, params.rate_hz), &demo_part.mesh)?;
+    let rules = RuleSet::new(&inferred.rules)?;
+    let json = rules_to_json(&inferred.rules, Some(&inferred.confidence));
+    output::write_to(&out.join("inferred_rules.json"), |w| {
+        w.write_all(json.as_bytes())
+    })?;
+
+    let part = workpiece(Family::Window, SEEDS.1);
+    write_obj(&out.join("window.obj"), &part.mesh)?;
+    let path = first_strokes(&segmenter.tag(&part.path()), LIVE_PATH_M);
+    output::write_to(&out.join("window_path.csv"), |w| {
+        path_csv::write_tagged(w, &path)
+    })?;
+    let tagged = host_path(&path)?;
+
+    let service = format!("demo-{}", std::process::id());
+    let record_file = out.join("record.json");
+    let controller = Command::new(super::controller::binary()?)
+        .args(["--rate-hz", "1000", "--service", &service, "--record"])
+        .arg(&record_file)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("starting the controller process")?;
+    let seconds = f64::from(tagged.length()) / f64::from(params.nominal_speed());
+    println!(
+        "demo: controller started (pid {}, bus {service}); streaming {} waypoints of a window and the inferred rules (about {seconds:.0} s of motion)",
+        controller.id(),
+        path.len()
+    );
+    let feed = Feed {
+        service: service.clone(),
+        path: path.clone(),
+        rules,
+        update: None,
+        until_done: true,
+        timeout: Duration::from_secs_f64(seconds * 3.0 + 30.0),
+    };
+    let fed = host::run(&feed, &AtomicBool::new(false));
+    let report = stop(controller)?;
+    let fed = fed?;
+    ensure!(
+        fed.done,
+        "the controller did not finish the path in {:?}",
+        feed.timeout
+    );
+
+    let record = RecordFile::read(&record_file)?;
+    let mut live = Vec::new();
+    let digest = record.replay(|o| live.push(*o))?;
+    let replayed = format!("{digest:#018x}") == report.digest;
+    let ground = simulate_all(&*tagged, &truth, params, GIVE_UP_SECONDS)?;
+    let nominal = simulate_all(&*tagged, &RuleSet::empty(), params, GIVE_UP_SECONDS)?;
+    let fidelity = Fidelity::of(&live, &ground, params.nominal_speed());
+    output::write_to(&out.join("window_live.csv"), |w| {
+        host::write_telemetry(w, &fed.telemetry)
+    })?;
+    plot::speed_and_tilt(
+        &out.join("transfer.png"),
+        "window: live over shared memory (black), truth (blue), nominal (red)",
+        &[
+            ("live", &Trace::of(&live)),
+            ("truth", &Trace::of(&ground)),
+            ("nominal", &Trace::of(&nominal)),
+        ],
+    )?;
+    plot::speed_and_tilt(
+        &out.join("demonstration.png"),
+        "L-shape demonstration (true rules)",
+        &[("demonstration", &Trace::of(&demo))],
+    )?;
+
+    println!("\nrules        true                     inferred (confidence)");
+    for (k, (t, i)) in TRUE_RULES.iter().zip(&inferred.rules).enumerate() {
+        println!(
+            "  {:<20} {:<8} {:>6.3}   {:<8} {:>6.3}  ({:.3})",
+            t.kind.name(),
+            t.target.name(),
+            t.value,
+            i.target.name(),
+            i.value,
+            inferred.confidence.get(k).copied().unwrap_or(0.0)
+        );
+    }
+    println!(
+        "transfer fidelity on the window (live run against the truth): speed RMSE {:.2} % of nominal, tilt RMSE {:.4} rad",
+        100.0 * fidelity.speed_rmse_of_nominal,
+        fidelity.tilt_rmse
+    );
+    let j = &report.jitter;
+    println!(
+        "controller loop: {} ticks at {} Hz, wake-up jitter p50 {:.0} us, p99 {:.0} us, p99.9 {:.0} us, max {:.0} us, {} overruns",
+        j.ticks, report.rate_hz, j.p50_us, j.p99_us, j.p999_us, j.max_us, j.overruns
+    );
+    println!("controller real-time setup: {}", report.realtime.join("; "));
+    if let Some(rtt) = fed.round_trips.first().and_then(|r| r.1) {
+        println!(
+            "first rules published -> seen in telemetry: {:.1} ms (includes connecting; steady-state figures in BENCHMARKS.md); rejected messages: {}",
+            rtt / 1000.0,
+            report.rejected
+        );
+    }
+    println!(
+        "replay of the controller's record through knack-core: {} ({})",
+        if replayed {
+            "bit-identical"
+        } else {
+            "DIFFERENT"
+        },
+        report.digest
+    );
+    println!("files: {}", out.display());
+    ensure!(replayed, "the offline replay differs from the live run");
+    Ok(())
+}
+
+/// The path's start, cut where its length reaches `metres` (mid-stroke if need be).
+fn first_strokes(path: &[Waypoint], metres: f32) -> Vec<Waypoint> {
+    let mut length = 0.0;
+    let mut out: Vec<Waypoint> = Vec::new();
+    for w in path {
+        if let Some(last) = out.last() {
+            if last.stroke == w.stroke {
+                length += (w.position - last.position).norm();
+            }
+        }
+        if length > metres {
+            break;
+        }
+        out.push(*w);
+    }
+    out
+}
+
+/// Asks the controller to stop (SIGTERM) and reads its report.
+pub fn stop(child: std::process::Child) -> Result<Report> {
+    let pid = nix::unistd::Pid::from_raw(child.id() as i32);
+    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM)
+        .context("stopping the controller")?;
+    let output = child.wait_with_output()?;
+    ensure!(
+        output.status.success(),
+        "the controller exited with {}",
+        output.status
+    );
+    serde_json::from_slice(&output.stdout).context("reading the controller's report")
+}

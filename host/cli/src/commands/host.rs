@@ -1,0 +1,93 @@
+//! `knack host`: the host process of the live system.
+
+use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg};
+use anyhow::Result;
+use knack_core::RuleSet;
+use knack_formats::{
+    output, read_mesh, read_rules_json, read_trajectory_csv, rules_to_json, Destination,
+};
+use knack_live::host::{self, Feed, CONTROLLER_SILENCE};
+use std::path::PathBuf;
+use std::time::Duration;
+
+/// The host process: infers the rules of a demonstration, segments a path, publishes both to
+/// the controller on bus `--service`, and collects its telemetry until the path is done.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    model: ModelArg,
+    #[command(flatten)]
+    demonstration: DemonstrationArgs,
+    /// Path CSV to run (x,y,z,qw,qx,qy,qz,stroke[,segment]); segmented when it has no
+    /// `segment` column.
+    #[arg(long, value_name = "PATH.csv")]
+    path: PathBuf,
+    /// Bus name shared with the controller (1 to 40 of [A-Za-z0-9_-]).
+    #[arg(long, value_name = "NAME")]
+    service: String,
+    /// Publish `--rules` this many seconds after the path [default: no update].
+    #[arg(long, requires = "rules", value_name = "S", value_parser = non_negative)]
+    update_after: Option<f64>,
+    /// Rules JSON published at `--update-after`.
+    #[arg(long, requires = "update_after", value_name = "RULES.json")]
+    rules: Option<PathBuf>,
+    /// Telemetry of the run as a trajectory CSV (`-`: standard output) [default: none].
+    #[arg(long, value_name = "LIVE.csv")]
+    out: Option<PathBuf>,
+    /// Give up after this long, seconds.
+    #[arg(long, default_value_t = 600.0, value_name = "S", value_parser = positive)]
+    timeout: f64,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let destination = args.out.as_deref().map(Destination::of).transpose()?;
+    let model = args.model.load()?;
+    let demo = read_trajectory_csv(&args.demonstration.demo)?;
+    let cad = read_mesh(&args.demonstration.demo_cad)?;
+    let inferred = model.infer_demonstration(&demo, &cad)?;
+    eprintln!(
+        "host: inferred {}",
+        rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
+    );
+    let (waypoints, _) = crate::args::tagged_path(&args.path)?;
+    let update = match (args.update_after, &args.rules) {
+        (Some(after), Some(file)) => Some((Duration::from_secs_f64(after), read_rules_json(file)?)),
+        _ => None,
+    };
+    let feed = Feed {
+        service: args.service,
+        path: waypoints,
+        rules: RuleSet::new(&inferred.rules)?,
+        update,
+        until_done: true,
+        timeout: Duration::from_secs_f64(args.timeout),
+    };
+    let stop = crate::stop_on_signals()?;
+    let fed = host::run(&feed, &stop)?;
+    if let Some(destination) = &destination {
+        output::write_with(destination, |w| host::write_telemetry(w, &fed.telemetry))?;
+    }
+    let trips: Vec<String> = fed
+        .round_trips
+        .iter()
+        .map(|(s, t)| {
+            format!(
+                "rules {s}: {}",
+                t.map_or("not seen".into(), |t| format!("{t:.0} us"))
+            )
+        })
+        .collect();
+    eprintln!(
+        "host: path {:#018x}, {} telemetry samples, done: {}; {}",
+        fed.path_id,
+        fed.telemetry.len(),
+        fed.done,
+        trips.join(", ")
+    );
+    anyhow::ensure!(
+        !fed.controller_lost,
+        "the controller went silent for {CONTROLLER_SILENCE:?}"
+    );
+    anyhow::ensure!(fed.done, "the controller did not finish the path");
+    Ok(())
+}

@@ -1,0 +1,64 @@
+//! `knack replay`: a controller's record run again offline, checked bit for bit.
+
+use crate::args::EveryArg;
+use anyhow::Result;
+use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
+use knack_formats::{Destination, Staged};
+use knack_live::record::RecordFile;
+use std::path::PathBuf;
+
+/// Replay a controller's record offline through knack-core and check it is bit-identical.
+#[derive(clap::Args)]
+pub struct Args {
+    /// The record `knack controller --record` wrote.
+    #[arg(value_name = "RECORD.json")]
+    record: PathBuf,
+    /// Trajectory CSV of the replayed run, written only when it is bit-identical (`-`:
+    /// standard output) [default: none].
+    #[arg(long, value_name = "TRAJ.csv")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    every: EveryArg,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let destination = args.out.as_deref().map(Destination::of).transpose()?;
+    let record = RecordFile::read(&args.record)?;
+    let mut staged = destination.as_ref().map(Staged::create).transpose()?;
+    let rate = record.params().rate_hz;
+    let mut csv = staged
+        .as_mut()
+        .map(|s| TrajectoryWriter::new(s, rate, args.every.every))
+        .transpose()?;
+    let mut error = None;
+    let digest = record.replay(|o| {
+        if let (Some(csv), None) = (csv.as_mut(), &error) {
+            error = csv.row(&Row::from(o)).err();
+        }
+    })?;
+    let digest = format!("{digest:#018x}");
+    anyhow::ensure!(
+        digest == record.digest,
+        "replay digest {digest} differs from the live run's {}",
+        record.digest
+    );
+    if let Some(e) = error {
+        return Err(e.into());
+    }
+    if let Some(csv) = csv {
+        csv.finish()?;
+    }
+    if let Some(staged) = staged {
+        staged.commit()?;
+    }
+    eprintln!(
+        "replay: {} ticks, digest {digest}: bit-identical to the live run{}",
+        record.ticks,
+        if record.cut_short {
+            " (the record stops early: its buffers were full)"
+        } else {
+            ""
+        }
+    );
+    Ok(())
+}

@@ -1,0 +1,107 @@
+//! `knack simulate`: a path and rules through the controller, offline.
+
+use crate::args::{tagged_path, EveryArg, PlotArg};
+use crate::plot::{self, Trace};
+use anyhow::Result;
+use knack_core::{ControlParams, RuleSet};
+use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
+use knack_formats::{read_rules_json, Destination, Staged};
+use knack_live::simulate::{simulate, GIVE_UP_SECONDS};
+use std::path::PathBuf;
+
+/// Run a path and rules through the controller; write the trajectory CSV.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]; metres); segmented when it has no
+    /// `segment` column.
+    #[arg(long, value_name = "PATH.csv")]
+    path: PathBuf,
+    /// Rules JSON [default: no rules, the nominal run].
+    #[arg(long, value_name = "RULES.json")]
+    rules: Option<PathBuf>,
+    /// Control rate, ticks per second.
+    #[arg(long, default_value_t = 1000, value_name = "HZ")]
+    rate_hz: u32,
+    /// Give up after this much simulated time, seconds.
+    #[arg(long, default_value_t = GIVE_UP_SECONDS, value_name = "S", value_parser = crate::args::positive)]
+    max_seconds: f64,
+    /// Trajectory CSV to write (`-`: standard output) [default: standard output, or nothing
+    /// when --plot is given].
+    #[arg(long, value_name = "TRAJ.csv")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    every: EveryArg,
+    #[command(flatten)]
+    plot: PlotArg,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let params = ControlParams {
+        rate_hz: args.rate_hz,
+        ..ControlParams::default()
+    };
+    params.validate()?;
+    args.plot.check()?;
+    let destination = match (&args.out, &args.plot.plot) {
+        (Some(out), _) => Some(Destination::of(out)?),
+        (None, Some(_)) => None,
+        (None, None) => Some(Destination::Stdout),
+    };
+    let (_, path) = tagged_path(&args.path)?;
+    let rules = match &args.rules {
+        Some(file) => read_rules_json(file)?,
+        None => RuleSet::empty(),
+    };
+    let failed = |e: std::io::Error| -> anyhow::Error {
+        match &destination {
+            Some(d) => knack_formats::FileError::io(std::path::Path::new(&d.to_string()), e).into(),
+            None => e.into(),
+        }
+    };
+    let mut trace = args.plot.plot.as_ref().map(|_| Trace::default());
+    let mut staged = destination.as_ref().map(Staged::create).transpose()?;
+    let mut csv = staged
+        .as_mut()
+        .map(|s| TrajectoryWriter::new(s, params.rate_hz, args.every.every))
+        .transpose()
+        .map_err(failed)?;
+    let mut error = None;
+    let ticks = simulate(&*path, &rules, params, args.max_seconds, |o| {
+        if let (Some(csv), None) = (csv.as_mut(), &error) {
+            error = csv.row(&Row::from(o)).err();
+        }
+        if let Some(t) = trace.as_mut() {
+            t.push(o);
+        }
+    })?;
+    if let Some(e) = error {
+        return Err(failed(e));
+    }
+    if let Some(csv) = csv {
+        csv.finish().map_err(failed)?;
+    }
+    if let (Some(trace), Some(file)) = (&trace, &args.plot.plot) {
+        let mut nominal = Trace::default();
+        simulate(&*path, &RuleSet::empty(), params, args.max_seconds, |o| {
+            nominal.push(o)
+        })?;
+        let title = format!(
+            "{}: with rules (black) and nominal (blue)",
+            args.path.display()
+        );
+        plot::speed_and_tilt(
+            file,
+            &title,
+            &[("with rules", trace), ("nominal", &nominal)],
+        )?;
+    }
+    if let Some(staged) = staged {
+        staged.commit()?;
+    }
+    let secs = ticks as f64 / f64::from(params.rate_hz);
+    let to = destination.map_or("no trajectory written".to_string(), |d| {
+        format!("trajectory written to {d}")
+    });
+    eprintln!("simulate: {ticks} ticks, {secs:.3} s of motion; {to}");
+    Ok(())
+}

@@ -1,0 +1,110 @@
+//! `knack transfer`: a demonstration's rules injected into a new path.
+
+use crate::args::{print_json, tagged_path, DemonstrationArgs, EveryArg, ModelArg, PlotArg};
+use crate::plot::{self, Trace};
+use anyhow::Result;
+use knack_core::{ControlParams, RuleSet};
+use knack_formats::rules_json::RulesFile;
+use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
+use knack_formats::{output, read_mesh, read_rules_json, read_trajectory_csv, Destination};
+use knack_learning::transfer::{transfer, Fidelity};
+use knack_live::simulate::{simulate_all, DEMONSTRATION_GIVE_UP_SECONDS};
+use std::path::PathBuf;
+
+/// Infer rules from a demonstration on one workpiece and inject them into a new path; the
+/// inferred rules (and the fidelity, with --true-rules) as JSON on standard output.
+#[derive(clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    model: ModelArg,
+    #[command(flatten)]
+    demonstration: DemonstrationArgs,
+    /// The new path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]); segmented when it has no
+    /// `segment` column.
+    #[arg(long, value_name = "NEW.csv")]
+    path: PathBuf,
+    /// The new workpiece's mesh (.obj or .stl). Read and checked; today's rules depend on the
+    /// segment class alone, so it does not change the result.
+    #[arg(long, value_name = "NEW.obj")]
+    cad: Option<PathBuf>,
+    /// Refined trajectory CSV to write [default: none].
+    #[arg(long, value_name = "REFINED.csv")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    every: EveryArg,
+    /// Also run the new path with these (true) rules and report the transfer fidelity.
+    #[arg(long, value_name = "RULES.json")]
+    true_rules: Option<PathBuf>,
+    #[command(flatten)]
+    plot: PlotArg,
+}
+
+/// What `knack transfer` prints.
+#[derive(serde::Serialize)]
+struct Report {
+    #[serde(flatten)]
+    rules: RulesFile,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    fidelity: Option<Fidelity>,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    args.plot.check()?;
+    let destination = args.out.as_deref().map(Destination::of).transpose()?;
+    anyhow::ensure!(
+        destination != Some(Destination::Stdout),
+        "--out -: standard output carries the inferred rules; give --out a file"
+    );
+    let model = args.model.load()?;
+    let demo = read_trajectory_csv(&args.demonstration.demo)?;
+    let demo_cad = read_mesh(&args.demonstration.demo_cad)?;
+    if let Some(cad) = &args.cad {
+        read_mesh(cad)?;
+    }
+    let (_, path) = tagged_path(&args.path)?;
+    let truth = args
+        .true_rules
+        .as_deref()
+        .map(read_rules_json)
+        .transpose()?;
+    let params = ControlParams::default();
+    let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path)?;
+    let fidelity = match &truth {
+        Some(rules) => {
+            let truth = simulate_all(&*path, rules, params, DEMONSTRATION_GIVE_UP_SECONDS)?;
+            Some(Fidelity::of(&refined, &truth, params.nominal_speed()))
+        }
+        None => None,
+    };
+    if let Some(file) = &args.plot.plot {
+        let nominal = simulate_all(
+            &*path,
+            &RuleSet::empty(),
+            params,
+            DEMONSTRATION_GIVE_UP_SECONDS,
+        )?;
+        let title = format!(
+            "{}: refined (black) and nominal (blue)",
+            args.path.display()
+        );
+        plot::speed_and_tilt(
+            file,
+            &title,
+            &[
+                ("refined", &Trace::of(&refined)),
+                ("nominal", &Trace::of(&nominal)),
+            ],
+        )?;
+    }
+    if let Some(destination) = &destination {
+        output::write_with(destination, |w| {
+            let mut csv = TrajectoryWriter::new(w, params.rate_hz, args.every.every)?;
+            refined.iter().try_for_each(|o| csv.row(&Row::from(o)))?;
+            csv.finish().map(drop)
+        })?;
+    }
+    print_json(&Report {
+        rules: RulesFile::new(&inferred.rules, Some(&inferred.confidence)),
+        fidelity,
+    })
+}

@@ -1,0 +1,51 @@
+//! `knack workpiece`: a workpiece of a family, as mesh and planned path.
+
+use anyhow::{Context, Result};
+use knack_formats::{output, path_csv, write_obj};
+use knack_geometry::{workpiece, Family};
+use std::path::PathBuf;
+
+/// Draw a workpiece of a family: write DIR/part.obj and DIR/path.csv.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Workpiece family: lshape, window, ushape or tshape.
+    #[arg(long)]
+    family: Family,
+    /// Seed of the draw.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Folder to write part.obj and path.csv into (made if missing).
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Add the generator's ground-truth `segment` column to path.csv.
+    #[arg(long)]
+    with_truth: bool,
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let part = workpiece(args.family, args.seed);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    write_obj(&args.out.join("part.obj"), &part.mesh)?;
+    let path = part.path();
+    let file = args.out.join("path.csv");
+    if args.with_truth {
+        let truth: Vec<_> = path
+            .iter()
+            .filter_map(|w| w.segment.map(|s| w.with_segment(s)))
+            .collect();
+        output::write_to(&file, |w| path_csv::write_tagged(w, &truth))?;
+    } else {
+        output::write_to(&file, |w| path_csv::write_planned(w, &path))?;
+    }
+    eprintln!(
+        "workpiece: {} {}: {} triangles, {} strokes, {} waypoints -> {}",
+        args.family,
+        args.seed,
+        part.mesh.triangles.len(),
+        part.strokes.len(),
+        path.len(),
+        args.out.display()
+    );
+    Ok(())
+}

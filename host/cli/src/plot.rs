@@ -1,0 +1,385 @@
+//! Plots (plotters), PNG or SVG by the file's extension: what a person checks at a glance.
+//!
+//! A figure is drawn in memory and written through knack's output rules, so a failed plot
+//! leaves no half-written file. Text uses DejaVu Sans from the system (Debian's
+//! `fonts-dejavu-core`; `./test.sh` installs it), registered once.
+
+use knack_core::{Output, SegmentClass, Waypoint};
+use knack_formats::output;
+use knack_learning::eval::Prediction;
+use knack_learning::transfer::{tilt, Along};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use std::path::Path;
+use std::sync::OnceLock;
+
+const FONT_FILES: [&str; 2] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+const STRAIGHT: RGBColor = RGBColor(31, 119, 180);
+const CORNER: RGBColor = RGBColor(214, 39, 40);
+const SHADE: RGBColor = RGBColor(255, 225, 200);
+
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {what}", file.display())]
+pub struct PlotError {
+    file: std::path::PathBuf,
+    what: String,
+}
+
+fn font() -> Result<(), String> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let bytes = FONT_FILES
+                .iter()
+                .find_map(|f| std::fs::read(f).ok())
+                .ok_or_else(|| {
+                    format!("no DejaVu Sans font (looked for {})", FONT_FILES.join(", "))
+                })?;
+            plotters::style::register_font(
+                "sans-serif",
+                FontStyle::Normal,
+                Box::leak(bytes.into_boxed_slice()),
+            )
+            .map_err(|_| "DejaVu Sans could not be read".to_string())
+        })
+        .clone()
+}
+
+/// Something that draws itself on any plotters backend.
+trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>;
+}
+
+/// The file formats a plot can be.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    Png,
+    Svg,
+}
+
+/// The plot format `file` asks for by its extension, or why it cannot be drawn.
+pub fn format_of(file: &Path) -> Result<Format, PlotError> {
+    let ext = file.extension().map(|e| e.to_string_lossy().to_lowercase());
+    match ext.as_deref() {
+        Some("png") => Ok(Format::Png),
+        Some("svg") => Ok(Format::Svg),
+        other => Err(PlotError {
+            file: file.to_path_buf(),
+            what: format!(
+                "plots are drawn as .png or .svg, not {}",
+                other.map_or("a file without an extension".to_string(), |e| format!(
+                    ".{e}"
+                ))
+            ),
+        }),
+    }
+}
+
+fn render(file: &Path, figure: &impl Figure) -> Result<(), PlotError> {
+    let fail = |what: String| PlotError {
+        file: file.to_path_buf(),
+        what,
+    };
+    let format = format_of(file)?;
+    font().map_err(fail)?;
+    let (w, h) = figure.size();
+    let bytes = match format {
+        Format::Png => {
+            let mut rgb = vec![0u8; w as usize * h as usize * 3];
+            {
+                let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
+                figure.draw(&root).map_err(fail)?;
+                root.present().map_err(|e| fail(e.to_string()))?;
+            }
+            let image = image::RgbImage::from_raw(w, h, rgb)
+                .ok_or_else(|| fail("the image buffer has the wrong size".into()))?;
+            let mut png = std::io::Cursor::new(Vec::new());
+            image
+                .write_to(&mut png, image::ImageFormat::Png)
+                .map_err(|e| fail(format!("PNG encoding: {e}")))?;
+            png.into_inner()
+        }
+        Format::Svg => {
+            let mut svg = String::new();
+            {
+                let root = SVGBackend::with_string(&mut svg, (w, h)).into_drawing_area();
+                figure.draw(&root).map_err(fail)?;
+                root.present().map_err(|e| fail(e.to_string()))?;
+            }
+            svg.into_bytes()
+        }
+    };
+    output::write_to(file, |out| out.write_all(&bytes)).map_err(|e| fail(e.to_string()))
+}
+
+/// Speed, tilt and corner flag along a run's path, kept at most every half millimetre of it
+/// (and at every change of class), so a run of any length plots from bounded memory.
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    along: Along,
+    distance: Vec<f32>,
+    speed: Vec<f32>,
+    tilt: Vec<f32>,
+    corner: Vec<bool>,
+}
+
+/// Distance between kept points of a [`Trace`], metres.
+const TRACE_STEP: f32 = 0.0005;
+
+impl Trace {
+    /// Takes the run's next output.
+    pub fn push(&mut self, o: &Output) {
+        let d = self.along.at(o);
+        let corner = o.segment == Some(SegmentClass::Corner);
+        let due = self.distance.last().is_none_or(|&l| d - l >= TRACE_STEP);
+        if due || self.corner.last() != Some(&corner) {
+            self.distance.push(d);
+            self.speed.push(o.speed);
+            self.tilt.push(tilt(o));
+            self.corner.push(corner);
+        }
+    }
+
+    /// The trace of a whole run.
+    pub fn of(outputs: &[Output]) -> Self {
+        let mut t = Self::default();
+        outputs.iter().for_each(|o| t.push(o));
+        t
+    }
+
+    /// Corner spans (start, end) of distance along the path.
+    fn corner_spans(&self) -> Vec<(f32, f32)> {
+        let mut spans = Vec::new();
+        let mut start = None;
+        for (&c, &d) in self.corner.iter().zip(&self.distance) {
+            match (c, start) {
+                (true, None) => start = Some(d),
+                (false, Some(s)) => {
+                    spans.push((s, d));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        if let (Some(s), Some(&d)) = (start, self.distance.last()) {
+            spans.push((s, d));
+        }
+        spans
+    }
+}
+
+struct SpeedAndTilt<'a> {
+    title: &'a str,
+    runs: &'a [(&'a str, &'a Trace)],
+}
+
+impl Figure for SpeedAndTilt<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 800)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let traces = || self.runs.iter().map(|(_, t)| *t);
+        let end = traces()
+            .filter_map(|t| t.distance.last().copied())
+            .fold(0.01, f32::max);
+        let max_speed = traces()
+            .flat_map(|t| t.speed.iter().copied())
+            .fold(0.01, f32::max)
+            * 1.1;
+        let max_tilt = traces()
+            .flat_map(|t| t.tilt.iter().copied())
+            .fold(0.05, f32::max)
+            * 1.1;
+        let spans = traces().next().map(Trace::corner_spans).unwrap_or_default();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
+        let colors = [BLACK, STRAIGHT, CORNER];
+        for (k, (panel, (label, top))) in root
+            .split_evenly((2, 1))
+            .iter()
+            .zip([("speed (m/s)", max_speed), ("tilt (rad)", max_tilt)])
+            .enumerate()
+        {
+            let mut chart = ChartBuilder::on(panel)
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(60)
+                .build_cartesian_2d(0f32..end, 0f32..top)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("distance along the path (m); corners shaded")
+                .y_desc(label)
+                .draw()
+                .map_err(e)?;
+            chart
+                .draw_series(
+                    spans
+                        .iter()
+                        .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, top)], SHADE.filled())),
+                )
+                .map_err(e)?;
+            for (i, (name, t)) in self.runs.iter().enumerate() {
+                let ys = if k == 0 { &t.speed } else { &t.tilt };
+                let color = colors[i % colors.len()];
+                chart
+                    .draw_series(LineSeries::new(
+                        t.distance.iter().copied().zip(ys.iter().copied()),
+                        color.stroke_width(2),
+                    ))
+                    .map_err(e)?
+                    .label(*name)
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                    });
+            }
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(e)?;
+        }
+        Ok(())
+    }
+}
+
+/// Speed and tilt along the path, corners shaded (from the first run); `runs` are
+/// (label, trace).
+pub fn speed_and_tilt(file: &Path, title: &str, runs: &[(&str, &Trace)]) -> Result<(), PlotError> {
+    render(file, &SpeedAndTilt { title, runs })
+}
+
+struct Segments<'a> {
+    waypoints: &'a [Waypoint],
+}
+
+fn class_color(c: SegmentClass) -> RGBColor {
+    match c {
+        SegmentClass::Straight => STRAIGHT,
+        SegmentClass::Corner => CORNER,
+    }
+}
+
+impl Figure for Segments<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1000, 900)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let w = self.waypoints;
+        let (x0, x1) = w.iter().fold((f32::MAX, f32::MIN), |(a, b), p| {
+            (a.min(p.position.x), b.max(p.position.x))
+        });
+        let (y0, y1) = w.iter().fold((f32::MAX, f32::MIN), |(a, b), p| {
+            (a.min(p.position.y), b.max(p.position.y))
+        });
+        let pad = 0.05 * (x1 - x0).max(y1 - y0).max(0.01);
+        root.fill(&WHITE).map_err(e)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(
+                "segments: straight (blue), corner (red)",
+                ("sans-serif", 24),
+            )
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(x0 - pad..x1 + pad, y0 - pad..y1 + pad)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(w.iter().map(|p| {
+                Circle::new(
+                    (p.position.x, p.position.y),
+                    2,
+                    class_color(p.segment).filled(),
+                )
+            }))
+            .map_err(e)?;
+        Ok(())
+    }
+}
+
+/// The path seen from above, each waypoint coloured by its segment class.
+pub fn segments(file: &Path, waypoints: &[Waypoint]) -> Result<(), PlotError> {
+    render(file, &Segments { waypoints })
+}
+
+struct PredictionScatter<'a> {
+    predictions: &'a [Prediction],
+}
+
+impl Figure for PredictionScatter<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1200, 600)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root
+            .titled(
+                "predicted vs actual: velocity factor (blue circles), tilt rad (orange triangles)",
+                ("sans-serif", 22),
+            )
+            .map_err(e)?;
+        let orange = RGBColor(255, 127, 14);
+        for (panel, (class, name)) in root
+            .split_evenly((1, 2))
+            .iter()
+            .zip([(0usize, "straight"), (1, "corner")])
+        {
+            let mut chart = ChartBuilder::on(panel)
+                .caption(name, ("sans-serif", 20))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(50)
+                .build_cartesian_2d(-0.7f32..3.1, -0.7f32..3.1)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc("actual")
+                .y_desc("predicted")
+                .draw()
+                .map_err(e)?;
+            chart
+                .draw_series(DashedLineSeries::new(
+                    vec![(-0.7, -0.7), (3.1, 3.1)],
+                    8,
+                    6,
+                    RED.stroke_width(2),
+                ))
+                .map_err(e)?;
+            let pick = |rule: usize| {
+                self.predictions
+                    .iter()
+                    .filter(move |p| p.rule == rule && p.class == class)
+                    .map(|p| (p.truth, p.predicted))
+            };
+            chart
+                .draw_series(pick(0).map(|p| Circle::new(p, 3, STRAIGHT.filled())))
+                .map_err(e)?;
+            chart
+                .draw_series(pick(1).map(|p| TriangleMarker::new(p, 4, orange.filled())))
+                .map_err(e)?;
+        }
+        Ok(())
+    }
+}
+
+/// The paper's Fig. 2: predicted against actual rule values, one panel per target class.
+pub fn prediction_scatter(file: &Path, predictions: &[Prediction]) -> Result<(), PlotError> {
+    render(file, &PredictionScatter { predictions })
+}

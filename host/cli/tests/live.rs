@@ -1,0 +1,418 @@
+//! The live system with real processes and real shared memory: a `knack controller` process, a
+//! `knack host` process, and this test process on the same iceoryx2 bus (a bus name of its own
+//! per test, hence its own resource prefix). No wall-clock deadline is asserted: waits are
+//! bounded only so that a broken build fails instead of hanging.
+
+use knack_core::{Rule, RuleKind, RuleSet, Target};
+use knack_shm::{drain, fault, send, Bus, PathChunk, RuleSetMessage, Telemetry};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+const KNACK: &str = env!("CARGO_BIN_EXE_knack");
+const PATIENCE: Duration = Duration::from_secs(60);
+
+/// Kills the child (itself, not a shell around it) when dropped.
+struct Proc(Option<Child>);
+
+impl Proc {
+    fn spawn(args: &[&str]) -> Proc {
+        let child = Command::new(KNACK)
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .expect("spawn knack");
+        Proc(Some(child))
+    }
+
+    fn kill9(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            c.kill().expect("SIGKILL");
+            c.wait().expect("reap");
+        }
+    }
+
+    /// SIGTERM, then its JSON report from standard output.
+    fn stop(&mut self) -> serde_json::Value {
+        let c = self.0.take().expect("running");
+        let pid = nix::unistd::Pid::from_raw(c.id() as i32);
+        nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("SIGTERM");
+        let out = c.wait_with_output().expect("wait");
+        assert!(
+            out.status.success(),
+            "controller exited with {}",
+            out.status
+        );
+        serde_json::from_slice(&out.stdout).expect("report JSON")
+    }
+
+    fn wait(&mut self) -> std::process::Output {
+        self.0
+            .take()
+            .expect("running")
+            .wait_with_output()
+            .expect("wait")
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.kill9();
+    }
+}
+
+/// A demonstration on an L-shape and its files.
+struct Setup {
+    dir: tempfile::TempDir,
+}
+
+impl Setup {
+    fn new() -> Setup {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let p = |f: &str| dir.path().join(f).display().to_string();
+        run(&[
+            "workpiece",
+            "--family",
+            "lshape",
+            "--seed",
+            "0",
+            "--out",
+            &p("l"),
+        ]);
+        std::fs::write(
+            dir.path().join("demo_rules.json"),
+            r#"{"rules":[{"kind":"velocity_scale","target":"corner","value":0.5}]}"#,
+        )
+        .expect("write");
+        std::fs::write(
+            dir.path().join("update.json"),
+            r#"{"rules":[{"kind":"orientation_offset","target":"straight","value":0.4}]}"#,
+        )
+        .expect("write");
+        run(&[
+            "simulate",
+            "--path",
+            &p("l/path.csv"),
+            "--rules",
+            &p("demo_rules.json"),
+            "--out",
+            &p("demo.csv"),
+        ]);
+        Setup { dir }
+    }
+
+    fn file(&self, name: &str) -> String {
+        self.dir.path().join(name).display().to_string()
+    }
+
+    fn host(&self, bus: &str, extra: &[&str]) -> Proc {
+        let model = model();
+        let mut args = vec![
+            "host",
+            "--model",
+            &model,
+            "--demo",
+            &self.file("demo.csv"),
+            "--demo-cad",
+            &self.file("l/part.obj"),
+            "--path",
+            &self.file("l/path.csv"),
+            "--service",
+            bus,
+        ]
+        .into_iter()
+        .map(String::from)
+        .collect::<Vec<_>>();
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        Proc::spawn(&refs)
+    }
+}
+
+fn model() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../models/lshape.onnx")
+        .display()
+        .to_string()
+}
+
+fn run(args: &[&str]) {
+    let out = Command::new(KNACK).args(args).output().expect("run knack");
+    assert!(
+        out.status.success(),
+        "knack {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn bus_name(test: &str) -> String {
+    format!("t{}-{test}", std::process::id())
+}
+
+fn controller(bus: &str, extra: &[&str]) -> Proc {
+    let mut args = vec!["controller", "--service", bus, "--rate-hz", "1000"];
+    args.extend_from_slice(extra);
+    Proc::spawn(&args)
+}
+
+/// Telemetry read by this process.
+struct Watch {
+    sub: knack_shm::Sub<Telemetry>,
+    last: Option<Telemetry>,
+    _bus: Bus,
+}
+
+impl Watch {
+    fn new(bus: &str) -> Watch {
+        let b = Bus::open(bus).expect("open bus");
+        Watch {
+            sub: b.telemetry_subscriber().expect("subscribe"),
+            last: None,
+            _bus: b,
+        }
+    }
+
+    /// Waits for telemetry satisfying `ok`, returning it.
+    fn until(&mut self, what: &str, ok: impl Fn(&Telemetry) -> bool) -> Telemetry {
+        let started = Instant::now();
+        loop {
+            let mut found = None;
+            drain(&self.sub, |t| {
+                if found.is_none() && ok(&t) {
+                    found = Some(t);
+                }
+                self.last = Some(t);
+            })
+            .expect("receive");
+            if let Some(t) = found {
+                return t;
+            }
+            assert!(
+                started.elapsed() < PATIENCE,
+                "no telemetry with {what}; last {:?}",
+                self.last
+            );
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+#[test]
+fn the_controller_keeps_the_last_rules_and_flags_the_host_lost_after_kill_9() {
+    let s = Setup::new();
+    let bus = bus_name("lost");
+    let mut ctl = controller(&bus, &["--host-timeout-ms", "100"]);
+    let mut watch = Watch::new(&bus);
+    let mut host = s.host(&bus, &[]);
+    let fed = watch.until("rules and path, host alive", |t| {
+        t.rule_sequence == 1 && t.path_id != 0 && t.faults & fault::HOST_LOST == 0
+    });
+    host.kill9();
+    let lost = watch.until("host lost", |t| t.faults & fault::HOST_LOST != 0);
+    let later = watch.until("ticks after the loss", |t| {
+        t.loop_tick > lost.loop_tick + 200
+    });
+    assert_eq!(
+        (lost.rule_sequence, later.rule_sequence),
+        (1, 1),
+        "last valid rules stay"
+    );
+    assert_eq!(later.path_id, fed.path_id);
+    assert!(
+        later.tick > lost.tick,
+        "the core keeps running: {} -> {}",
+        lost.tick,
+        later.tick
+    );
+    assert_ne!(later.faults & fault::HOST_LOST, 0);
+    let report = ctl.stop();
+    assert!(
+        report["host_lost_at_loop_tick"].as_u64().is_some(),
+        "{report}"
+    );
+}
+
+#[test]
+fn a_restarted_controller_picks_up_the_latest_path_and_rules() {
+    let s = Setup::new();
+    let bus = bus_name("restart");
+    let mut first = controller(&bus, &[]);
+    let mut watch = Watch::new(&bus);
+    let _host = s.host(
+        &bus,
+        &["--update-after", "0.3", "--rules", &s.file("update.json")],
+    );
+    let before = watch.until("the update applied", |t| {
+        t.rule_sequence == 2 && t.path_id != 0
+    });
+    // A crash: its shared memory stays behind for the next process to clean.
+    first.kill9();
+    let mut second = controller(&bus, &[]);
+    let restarted = watch.until("the new controller running", |t| {
+        t.loop_tick > 0 && t.loop_tick < before.loop_tick
+    });
+    let running = watch.until("the latest path and rules", |t| {
+        t.rule_sequence == 2
+            && t.path_id == before.path_id
+            && t.tick > 100
+            && t.loop_tick >= restarted.loop_tick
+    });
+    assert_eq!(running.faults & fault::NO_PATH, 0);
+    let report = second.stop();
+    assert_eq!(report["rules_applied"][0][1], 2, "{report}");
+}
+
+#[test]
+fn garbage_and_hostile_messages_are_rejected_counted_and_change_nothing() {
+    let s = Setup::new();
+    let bus = bus_name("garbage");
+    let mut ctl = controller(&bus, &[]);
+    let mut watch = Watch::new(&bus);
+    let _host = s.host(&bus, &[]);
+    let before = watch.until("rules and path", |t| t.rule_sequence == 1 && t.path_id != 0);
+    let attacker = Bus::open(&bus).expect("open");
+    let rules = attacker.rules_publisher().expect("publisher");
+    let good = RuleSetMessage::new(
+        99,
+        &RuleSet::new(&[Rule {
+            kind: RuleKind::VelocityScale,
+            target: Target::Straight,
+            value: 2.0,
+        }])
+        .expect("rules"),
+        0,
+    );
+    let mut nan = good;
+    nan.rules[0].value = f32::NAN;
+    let mut format = good;
+    format.format = 77;
+    let mut kind = good;
+    kind.rules[0].kind = 5;
+    let mut count = good;
+    count.count = u32::MAX;
+    for m in [nan, format, kind, count] {
+        send(&rules, m).expect("send");
+    }
+    let paths = attacker.path_publisher().expect("publisher");
+    let wp = knack_core::Waypoint {
+        position: knack_core::Vec3::new(0.0, 0.0, 0.1),
+        orientation: knack_core::Quat::identity(),
+        stroke: 0,
+        segment: knack_core::SegmentClass::Straight,
+    };
+    let mut chunk = PathChunk::split(42, &[wp, wp])[0];
+    chunk.waypoints[1].position[0] = f32::INFINITY;
+    send(&paths, chunk).expect("send");
+    chunk.waypoints[1].position[0] = 0.5;
+    chunk.count = 10_000;
+    send(&paths, chunk).expect("send");
+    let after = watch.until("six rejections", |t| t.rejected >= 6);
+    let settled = watch.until("ticks after", |t| t.loop_tick > after.loop_tick + 100);
+    assert_eq!(settled.rejected, 6);
+    assert_ne!(settled.faults & fault::REJECTED, 0);
+    assert_eq!(
+        (settled.rule_sequence, settled.path_id),
+        (1, before.path_id),
+        "state unchanged"
+    );
+    assert!(settled.tick > before.tick);
+    let report = ctl.stop();
+    assert_eq!(report["rejected"], 6);
+    assert_eq!(
+        report["rules_applied"].as_array().map(Vec::len),
+        Some(1),
+        "{report}"
+    );
+}
+
+#[test]
+fn stale_shared_memory_of_a_crashed_controller_is_cleaned_at_start() {
+    let bus = bus_name("stale");
+    // No other node on this bus: the next controller is the one to find the dead node.
+    let mut crashed = controller(&bus, &[]);
+    let started = Instant::now();
+    while shm_files(&bus).is_empty() && started.elapsed() < PATIENCE {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(200));
+    crashed.kill9();
+    let leftovers = shm_files(&bus);
+    assert!(!leftovers.is_empty(), "kill -9 leaves segments behind");
+    let out = controller(&bus, &["--ticks", "300"]).wait();
+    assert!(out.status.success());
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("report");
+    assert!(report["cleaned_dead_nodes"].as_u64() >= Some(1), "{report}");
+    assert_eq!(report["loop_ticks"], 300);
+}
+
+fn shm_files(bus: &str) -> Vec<PathBuf> {
+    let prefix = format!("knack_{bus}_");
+    std::fs::read_dir("/dev/shm")
+        .map(|d| {
+            d.filter_map(Result::ok)
+                .map(|e| e.path())
+                .collect::<Vec<_>>()
+        })
+        .unwrap_or_default()
+        .into_iter()
+        .filter(|p| {
+            p.file_name()
+                .and_then(|n| n.to_str())
+                .is_some_and(|n| n.starts_with(&prefix))
+        })
+        .collect()
+}
+
+#[test]
+fn the_controllers_log_replays_offline_to_a_bit_identical_trajectory() {
+    let s = Setup::new();
+    let bus = bus_name("replay");
+    let record = s.file("record.json");
+    let mut ctl = controller(&bus, &["--record", &record]);
+    let mut watch = Watch::new(&bus);
+    let mut host = s.host(
+        &bus,
+        &[
+            "--update-after",
+            "0.5",
+            "--rules",
+            &s.file("update.json"),
+            "--out",
+            &s.file("live.csv"),
+            "--timeout",
+            "30",
+        ],
+    );
+    watch.until("the update", |t| t.rule_sequence == 2);
+    watch.until("a second after it", |t| t.tick > 2500);
+    let report = ctl.stop();
+    let _ = host.wait();
+    assert_eq!(
+        report["rules_applied"].as_array().map(Vec::len),
+        Some(2),
+        "{report}"
+    );
+    run(&["replay", &record, "--out", &s.file("replayed.csv")]);
+    // The live telemetry the host wrote and the offline replay agree sample for sample, to the bit.
+    let live = std::fs::read_to_string(s.file("live.csv")).expect("live");
+    let replayed = std::fs::read_to_string(s.file("replayed.csv")).expect("replayed");
+    let rows = |text: &str| -> std::collections::HashMap<String, String> {
+        text.lines()
+            .skip(1)
+            .filter_map(|l| l.split_once(','))
+            .map(|(t, rest)| (t.to_string(), rest.to_string()))
+            .collect()
+    };
+    let (live, replayed) = (rows(&live), rows(&replayed));
+    assert!(live.len() > 1000, "{} live rows", live.len());
+    let mut compared = 0;
+    for (t, row) in &live {
+        let r = replayed
+            .get(t)
+            .unwrap_or_else(|| panic!("tick at t={t} missing from the replay"));
+        assert_eq!(row, r, "t={t}");
+        compared += 1;
+    }
+    assert!(compared > 1000);
+}

@@ -1,0 +1,260 @@
+//! Path CSV: `x,y,z,qw,qx,qy,qz,stroke[,segment]`, metres, quaternion w-first, one row per
+//! waypoint, strokes in order. A missing `segment` column means "segment it for me".
+
+use crate::text::{self, fields, parse_f32, push_f32, push_u64, quoted, Lines};
+use crate::FileError;
+use knack_core::{Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
+use nalgebra::Quaternion;
+use std::io::{BufReader, Write};
+use std::path::Path;
+
+/// The path CSV's columns before the optional `segment`.
+pub const PATH_COLUMNS: [&str; 8] = ["x", "y", "z", "qw", "qx", "qy", "qz", "stroke"];
+
+/// A waypoint as planned: its segment class may not be decided yet.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedWaypoint {
+    pub position: Vec3,
+    pub orientation: Quat,
+    pub stroke: u16,
+    pub segment: Option<SegmentClass>,
+}
+
+impl PlannedWaypoint {
+    /// The waypoint with its class decided.
+    pub fn with_segment(&self, segment: SegmentClass) -> Waypoint {
+        Waypoint {
+            position: self.position,
+            orientation: self.orientation,
+            stroke: self.stroke,
+            segment,
+        }
+    }
+}
+
+/// Reads a path CSV. A missing `segment` column gives `None` classes.
+pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
+    let f = crate::open_regular(file)?;
+    let mut lines = Lines::new(BufReader::with_capacity(1 << 16, f));
+    let io = |e| FileError::io(file, e);
+    let header = lines.next_line().map_err(io)?.map_or(&[][..], |(_, l)| l);
+    let names: Vec<&[u8]> = fields(header, b',').collect();
+    let has_segment = match names.as_slice() {
+        [rest @ .., b"segment"] if same_names(rest) => true,
+        n if same_names(n) => false,
+        _ => {
+            let found: Vec<String> = names
+                .iter()
+                .map(|n| String::from_utf8_lossy(n).into_owned())
+                .collect();
+            return Err(FileError::invalid(
+                file,
+                1,
+                format!(
+                    "header must be {} [,segment], found {}",
+                    PATH_COLUMNS.join(","),
+                    text::quoted(found.join(",").as_bytes()).trim_matches('"')
+                ),
+            ));
+        }
+    };
+    let width = PATH_COLUMNS.len() + usize::from(has_segment);
+    let mut out = Vec::new();
+    while let Some((number, line)) = lines.next_line().map_err(io)? {
+        if line.trim_ascii().is_empty() {
+            continue;
+        }
+        let row =
+            row(line, width, has_segment).map_err(|what| FileError::invalid(file, number, what))?;
+        out.push(row);
+    }
+    if out.is_empty() {
+        return Err(FileError::unusable(file, "no waypoints"));
+    }
+    Ok(out)
+}
+
+fn same_names(names: &[&[u8]]) -> bool {
+    names.len() == PATH_COLUMNS.len()
+        && names
+            .iter()
+            .zip(PATH_COLUMNS)
+            .all(|(a, b)| *a == b.as_bytes())
+}
+
+/// One row: the fields checked in column order, the first bad one named.
+fn row(line: &[u8], width: usize, has_segment: bool) -> Result<PlannedWaypoint, String> {
+    let mut values = [0f32; 7];
+    let mut cells = fields(line, b',');
+    let mut count = 0;
+    let mut stroke = 0u16;
+    let mut segment = None;
+    for (i, cell) in cells.by_ref().take(width).enumerate() {
+        count += 1;
+        match i {
+            0..=6 => values[i] = number(cell, i)?,
+            7 => {
+                stroke = std::str::from_utf8(cell)
+                    .ok()
+                    .and_then(|s| s.parse().ok())
+                    .ok_or_else(|| {
+                        format!(
+                            "column 8 (stroke): expected an integer 0..=65535, found {}",
+                            quoted(cell)
+                        )
+                    })?
+            }
+            _ => segment = Some(parse_segment(cell)?),
+        }
+    }
+    let extra = cells.count();
+    if count != width || extra > 0 {
+        return Err(format!(
+            "expected {width} fields ({}{}), found {}",
+            PATH_COLUMNS.join(","),
+            if has_segment { ",segment" } else { "" },
+            count + extra
+        ));
+    }
+    let [x, y, z, qw, qx, qy, qz] = values;
+    let q = Quaternion::new(qw, qx, qy, qz);
+    if (q.norm() - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+        return Err(format!(
+            "columns 4-7: quaternion norm {} is not 1",
+            q.norm()
+        ));
+    }
+    Ok(PlannedWaypoint {
+        position: Vec3::new(x, y, z),
+        orientation: Quat::new_normalize(q),
+        stroke,
+        segment,
+    })
+}
+
+fn number(cell: &[u8], i: usize) -> Result<f32, String> {
+    match parse_f32(cell) {
+        Some(v) if v.is_finite() => Ok(v),
+        Some(_) => Err(format!(
+            "column {} ({}): {} is not finite",
+            i + 1,
+            PATH_COLUMNS[i],
+            String::from_utf8_lossy(cell)
+        )),
+        None => Err(format!(
+            "column {} ({}): expected a number, found {}",
+            i + 1,
+            PATH_COLUMNS[i],
+            quoted(cell)
+        )),
+    }
+}
+
+fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
+    match cell {
+        b"straight" => Ok(SegmentClass::Straight),
+        b"corner" => Ok(SegmentClass::Corner),
+        other => Err(format!(
+            "column 9 (segment): expected straight or corner, found {}",
+            quoted(other)
+        )),
+    }
+}
+
+/// Rows are formatted into a buffer and written in pieces of about this size.
+const PIECE: usize = 1 << 16;
+
+fn push_pose(row: &mut Vec<u8>, position: &Vec3, orientation: &Quat, stroke: u16) {
+    let q = orientation.quaternion();
+    for v in [position.x, position.y, position.z, q.w, q.i, q.j, q.k] {
+        push_f32(row, v);
+        row.push(b',');
+    }
+    push_u64(row, u64::from(stroke));
+}
+
+/// Writes a tagged path CSV (with the `segment` column), header included.
+pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Result<()> {
+    let mut buf = Vec::with_capacity(PIECE + 256);
+    buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
+    buf.extend_from_slice(b",segment\n");
+    for p in waypoints {
+        push_pose(&mut buf, &p.position, &p.orientation, p.stroke);
+        buf.push(b',');
+        buf.extend_from_slice(p.segment.name().as_bytes());
+        buf.push(b'\n');
+        if buf.len() >= PIECE {
+            w.write_all(&buf)?;
+            buf.clear();
+        }
+    }
+    w.write_all(&buf)
+}
+
+/// Writes an untagged path CSV (no `segment` column): a plan as a geometric planner gives it.
+pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::io::Result<()> {
+    let mut buf = Vec::with_capacity(PIECE + 256);
+    buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
+    buf.push(b'\n');
+    for p in waypoints {
+        push_pose(&mut buf, &p.position, &p.orientation, p.stroke);
+        buf.push(b'\n');
+        if buf.len() >= PIECE {
+            w.write_all(&buf)?;
+            buf.clear();
+        }
+    }
+    w.write_all(&buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_written_reads_back_to_the_same_bits() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("p.csv");
+        let waypoints: Vec<Waypoint> = (0..500)
+            .map(|i| Waypoint {
+                position: Vec3::new(0.002 * i as f32, 1e-7 * i as f32, -12.345),
+                orientation: Quat::from_axis_angle(&Vec3::x_axis(), 0.01 * i as f32),
+                stroke: (i / 100) as u16,
+                segment: if i % 7 == 0 {
+                    SegmentClass::Corner
+                } else {
+                    SegmentClass::Straight
+                },
+            })
+            .collect();
+        crate::output::write_to(&file, |w| write_tagged(w, &waypoints)).unwrap();
+        let back = read_path_csv(&file).unwrap();
+        for (a, b) in waypoints.iter().zip(&back) {
+            assert_eq!(a.position, b.position);
+            assert_eq!(b.segment, Some(a.segment));
+            assert_eq!(a.stroke, b.stroke);
+            assert!((a.orientation.coords - b.orientation.coords).norm() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn rows_of_other_tools_read_and_bad_rows_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("p.csv");
+        std::fs::write(
+            &file,
+            "\u{feff}\"x\",\"y\",\"z\",qw,qx,qy,qz,stroke\r\n0, 0 ,0,1,0,0,0,0\r\n\r\n0.1,0,0,1,0,0,0,0\r\n",
+        )
+        .unwrap();
+        assert_eq!(read_path_csv(&file).unwrap().len(), 2);
+        std::fs::write(&file, "x,y,z,qw,qx,qy,qz,stroke\n0,0,0,1,0,0,0\n").unwrap();
+        let e = read_path_csv(&file).unwrap_err().to_string();
+        assert!(e.contains("p.csv:2: expected 8 fields"), "{e}");
+        std::fs::write(&file, "x,y,z,qw,qx,qy,qz,stroke\n0,0,zz,1,0,0,0,0\n").unwrap();
+        let e = read_path_csv(&file).unwrap_err().to_string();
+        assert!(
+            e.ends_with("p.csv:2: column 3 (z): expected a number, found \"zz\""),
+            "{e}"
+        );
+    }
+}

@@ -1,0 +1,238 @@
+//! Trajectory CSV: `t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke`, one row per sample:
+//! seconds, metres, quaternion w-first, m/s, the segment class at the lookahead (`straight`,
+//! `corner`, or `none` in transit and when done), the stroke id.
+//!
+//! A demonstration is read from any CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
+//! (knack's own trajectory CSV qualifies; further columns are ignored).
+
+use crate::text::{fields, parse_f64, push_f32, push_f64, push_u64, quoted, Lines};
+use crate::FileError;
+use knack_core::{Output, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
+use nalgebra::Quaternion;
+use std::io::{BufReader, Write};
+use std::path::Path;
+
+/// The trajectory CSV's header.
+pub const TRAJECTORY_HEADER: &str = "t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke";
+
+/// The columns a demonstration must start with.
+const DEMONSTRATION_COLUMNS: [&str; 8] = ["t", "x", "y", "z", "qw", "qx", "qy", "qz"];
+
+/// One trajectory sample: time, position, orientation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// Seconds.
+    pub t: f64,
+    /// Metres.
+    pub position: Vec3,
+    pub orientation: Quat,
+}
+
+/// Reads a demonstration: at least 3 samples, time increasing, unit quaternions.
+pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
+    let f = crate::open_regular(file)?;
+    let mut lines = Lines::new(BufReader::with_capacity(1 << 16, f));
+    let io = |e| FileError::io(file, e);
+    let header = lines.next_line().map_err(io)?.map_or(&[][..], |(_, l)| l);
+    if fields(header, b',')
+        .take(DEMONSTRATION_COLUMNS.len())
+        .ne(DEMONSTRATION_COLUMNS.iter().map(|c| c.as_bytes()))
+    {
+        return Err(FileError::invalid(
+            file,
+            1,
+            format!("header must start with {}", DEMONSTRATION_COLUMNS.join(",")),
+        ));
+    }
+    let mut out: Vec<Sample> = Vec::new();
+    while let Some((number, line)) = lines.next_line().map_err(io)? {
+        if line.trim_ascii().is_empty() {
+            continue;
+        }
+        let invalid = |what: String| FileError::invalid(file, number, what);
+        let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
+        if out.last().is_some_and(|s| v[0] <= s.t) {
+            return Err(invalid("column 1 (t): time must increase".into()));
+        }
+        let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
+        if (q.norm() - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+            return Err(invalid("columns 5-8: quaternion norm is not 1".into()));
+        }
+        out.push(Sample {
+            t: v[0],
+            position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
+            orientation: Quat::new_normalize(q),
+        });
+    }
+    if out.len() < 3 {
+        return Err(FileError::unusable(file, "fewer than 3 samples"));
+    }
+    Ok(out)
+}
+
+/// The first `N` fields of `line` as finite numbers; the first that is not is named by its
+/// column.
+pub fn finite_columns<const N: usize>(
+    line: &[u8],
+    delimiter: u8,
+    names: [&str; N],
+) -> Result<[f64; N], String> {
+    let mut values = [0f64; N];
+    let mut cells = fields(line, delimiter);
+    for (k, (slot, name)) in values.iter_mut().zip(names).enumerate() {
+        let cell = cells.next().unwrap_or_default();
+        *slot = parse_f64(cell).filter(|x| x.is_finite()).ok_or_else(|| {
+            format!(
+                "column {} ({name}): expected a finite number, found {}",
+                k + 1,
+                quoted(cell)
+            )
+        })?;
+    }
+    Ok(values)
+}
+
+/// One trajectory row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Row {
+    /// Controller ticks since the run began; the time column is `tick / rate_hz`.
+    pub tick: u64,
+    pub position: [f32; 3],
+    /// (w, x, y, z).
+    pub orientation: [f32; 4],
+    pub velocity: [f32; 3],
+    pub speed: f32,
+    /// `None` in transit and when done.
+    pub segment: Option<SegmentClass>,
+    pub stroke: u32,
+}
+
+impl From<&Output> for Row {
+    fn from(o: &Output) -> Self {
+        let (p, q, v) = (
+            &o.pose.position,
+            o.pose.orientation.quaternion(),
+            &o.velocity,
+        );
+        Row {
+            tick: o.tick,
+            position: [p.x, p.y, p.z],
+            orientation: [q.w, q.i, q.j, q.k],
+            velocity: [v.x, v.y, v.z],
+            speed: o.speed,
+            segment: o.segment,
+            stroke: u32::from(o.stroke),
+        }
+    }
+}
+
+/// Rows are formatted into a buffer and written in pieces of about this size.
+const PIECE: usize = 1 << 16;
+
+/// Writes a trajectory CSV row by row (memory does not grow with the run). With `every` N,
+/// only every Nth row is kept, and the last row always is.
+pub struct TrajectoryWriter<W: Write> {
+    out: W,
+    rate: f64,
+    every: u64,
+    seen: u64,
+    pending: Option<Row>,
+    buf: Vec<u8>,
+}
+
+impl<W: Write> TrajectoryWriter<W> {
+    /// Writes the header. `rate_hz` turns ticks into seconds; `every` is at least 1.
+    pub fn new(mut out: W, rate_hz: u32, every: u64) -> std::io::Result<Self> {
+        writeln!(out, "{TRAJECTORY_HEADER}")?;
+        Ok(Self {
+            out,
+            rate: f64::from(rate_hz),
+            every: every.max(1),
+            seen: 0,
+            pending: None,
+            buf: Vec::with_capacity(PIECE + 512),
+        })
+    }
+
+    /// Takes the next row.
+    pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
+        let keep = self.seen % self.every == 0;
+        self.seen += 1;
+        if keep {
+            self.pending = None;
+            self.push(row);
+            if self.buf.len() >= PIECE {
+                self.out.write_all(&self.buf)?;
+                self.buf.clear();
+            }
+        } else {
+            self.pending = Some(*row);
+        }
+        Ok(())
+    }
+
+    fn push(&mut self, r: &Row) {
+        let b = &mut self.buf;
+        push_f64(b, r.tick as f64 / self.rate);
+        for v in r.position.iter().chain(&r.orientation).chain(&r.velocity) {
+            b.push(b',');
+            push_f32(b, *v);
+        }
+        b.push(b',');
+        push_f32(b, r.speed);
+        b.push(b',');
+        b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
+        b.push(b',');
+        push_u64(b, u64::from(r.stroke));
+        b.push(b'\n');
+    }
+
+    /// Writes the last row if it was skipped, flushes, and hands back the writer.
+    pub fn finish(mut self) -> std::io::Result<W> {
+        if let Some(last) = self.pending.take() {
+            self.push(&last);
+        }
+        self.out.write_all(&self.buf)?;
+        self.out.flush()?;
+        Ok(self.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_are_decimated_keeping_the_last_and_read_back() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.csv");
+        crate::output::write_to(&file, |w| {
+            let mut t = TrajectoryWriter::new(w, 1000, 10)?;
+            for tick in 0..=95u64 {
+                t.row(&Row {
+                    tick,
+                    position: [tick as f32 * 4e-5, 0.0, 0.15],
+                    orientation: [0.0, 1.0, 0.0, 0.0],
+                    velocity: [0.04, 0.0, 0.0],
+                    speed: 0.04,
+                    segment: Some(SegmentClass::Straight),
+                    stroke: 0,
+                })?;
+            }
+            t.finish().map(drop)
+        })
+        .unwrap();
+        let samples = read_trajectory_csv(&file).unwrap();
+        let times: Vec<f64> = samples.iter().map(|s| s.t).collect();
+        assert_eq!(times.len(), 11);
+        assert_eq!(times[1], 0.01);
+        assert_eq!(*times.last().unwrap(), 0.095, "the last row is kept");
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.starts_with(TRAJECTORY_HEADER));
+        assert!(text
+            .lines()
+            .nth(1)
+            .unwrap()
+            .starts_with("0,0,0,0.15,0,1,0,0,0.04,"));
+    }
+}

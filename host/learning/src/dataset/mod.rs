@@ -1,0 +1,206 @@
+//! Dataset generation: random workpieces of a family, random rules, segment tags from the
+//! segmentation, demonstrations simulated by knack-core, features, point clouds and labels,
+//! split 80/10/10 by object. Written as one `.npz` per split plus `manifest.json`
+//! (docs/formats.md).
+//!
+//! Each object's work depends only on (seed, object index). Objects are made in parallel, a
+//! batch at a time, and written in split order as each batch completes, so the files are
+//! byte-identical for any thread count and memory does not grow with the count.
+
+mod read;
+mod rules;
+mod write;
+
+pub use read::{read_split, SplitData};
+pub use rules::draw_rules;
+pub use write::{Summary, ARRAYS};
+
+use crate::features::{features, Resampler, FEATURES};
+use knack_core::{ControlParams, Controller, Path, Rule, RuleSet};
+use knack_formats::Sample;
+use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
+use knack_live::simulate::{SimulateError, DEMONSTRATION_GIVE_UP_SECONDS};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use std::path::Path as FsPath;
+
+/// Version of the dataset layout and generator; bump on any change to what is written.
+pub const GENERATOR_VERSION: u32 = 2;
+
+/// What to generate.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Spec {
+    pub family: Family,
+    pub count: usize,
+    pub seed: u64,
+    pub demos_per_object: usize,
+}
+
+impl Spec {
+    /// Workpieces the dataset draws.
+    pub fn objects(&self) -> usize {
+        self.count.div_ceil(self.demos_per_object.max(1))
+    }
+
+    /// Demonstrations on object `index`.
+    pub fn demos_on(&self, index: usize) -> usize {
+        self.demos_per_object
+            .min(self.count.saturating_sub(index * self.demos_per_object))
+    }
+}
+
+/// One demonstration: its features and its rules.
+#[derive(Clone, Debug)]
+pub struct Demo {
+    pub features: Vec<[f32; FEATURES]>,
+    pub rules: [Rule; 2],
+}
+
+/// One object: its cloud and its demonstrations.
+#[derive(Clone, Debug)]
+pub struct Object {
+    pub cloud: Cloud,
+    pub demos: Vec<Demo>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum DatasetError {
+    #[error("object {object}: {what}")]
+    Object { object: usize, what: String },
+    #[error(transparent)]
+    Simulate(#[from] SimulateError),
+    #[error(transparent)]
+    File(#[from] knack_formats::FileError),
+    #[error(
+        "{count} demonstrations at {per} per workpiece make {objects} workpiece(s); train, \
+         validation and test need one each at least: raise --count or lower --demos-per-object"
+    )]
+    TooFewObjects {
+        count: usize,
+        per: usize,
+        objects: usize,
+    },
+}
+
+/// A seed for (dataset seed, object, stream) that does not collide across objects.
+fn mix(seed: u64, object: usize, stream: u64) -> u64 {
+    let mut z = seed
+        ^ (object as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ stream.wrapping_mul(0xd1b5_4a32_d192_ed03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Simulates `path` with `rules` at the default 1 kHz and returns the resampled demonstration.
+pub fn demonstrate<const N: usize>(
+    path: &Path<N>,
+    rules: &RuleSet,
+) -> Result<Vec<Sample>, SimulateError> {
+    let params = ControlParams::default();
+    let mut controller = Controller::at_start(params, path).map_err(SimulateError::Params)?;
+    let mut resampler = Resampler::default();
+    let dt = f64::from(params.dt());
+    let first = path.waypoint(0).map(|w| Sample {
+        t: 0.0,
+        position: w.position,
+        orientation: w.orientation,
+    });
+    first.into_iter().for_each(|s| resampler.push(s));
+    let max_ticks = (DEMONSTRATION_GIVE_UP_SECONDS * f64::from(params.rate_hz)) as u64;
+    for _ in 0..max_ticks {
+        let o = controller.step(path, rules);
+        resampler.push(Sample {
+            t: o.tick as f64 * dt,
+            position: o.pose.position,
+            orientation: o.pose.orientation,
+        });
+        if o.done {
+            return Ok(resampler.finish());
+        }
+    }
+    Err(SimulateError::Unfinished(DEMONSTRATION_GIVE_UP_SECONDS))
+}
+
+/// Object `index` of the dataset: its workpiece, cloud and demonstrations.
+pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Object, DatasetError> {
+    let fail = |what: String| DatasetError::Object {
+        object: index,
+        what,
+    };
+    let part = workpiece(spec.family, mix(spec.seed, index, 0));
+    let tagged = Segmenter::default().tag(&part.path());
+    let path = knack_live::host_path(&tagged).map_err(|e| fail(e.to_string()))?;
+    let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
+    let mut rng = ChaCha8Rng::seed_from_u64(mix(spec.seed, index, 2));
+    let demos = (0..spec.demos_on(index))
+        .map(|_| {
+            let rules = draw_rules(&mut rng);
+            let set = RuleSet::new(&rules).map_err(|e| fail(e.to_string()))?;
+            let samples = demonstrate(&*path, &set)?;
+            Ok(Demo {
+                features: features(&samples),
+                rules,
+            })
+        })
+        .collect::<Result<Vec<_>, DatasetError>>()?;
+    Ok(Object { cloud, demos })
+}
+
+/// Generates the dataset into `out`; `progress` hears of each object's demonstrations as they
+/// are made (from any thread).
+pub fn generate(
+    spec: &Spec,
+    out: &FsPath,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Summary, DatasetError> {
+    let objects = spec.objects();
+    if objects < 3 {
+        return Err(DatasetError::TooFewObjects {
+            count: spec.count,
+            per: spec.demos_per_object,
+            objects,
+        });
+    }
+    write::write_dataset(spec, &CloudSpec::default(), out, progress)
+}
+
+/// Object indices of each split, 80/10/10, shuffled by the seed; with three objects or more,
+/// none is empty.
+pub fn split(objects: usize, seed: u64) -> [Vec<usize>; 3] {
+    use rand::seq::SliceRandom;
+    let mut order: Vec<usize> = (0..objects).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix(seed, usize::MAX, 3)));
+    let train = (objects * 8)
+        .div_ceil(10)
+        .min(objects.saturating_sub(2))
+        .max(objects.min(1));
+    let val = ((objects - train) / 2).max(usize::from(objects - train >= 2));
+    let (a, rest) = order.split_at(train);
+    let (b, c) = rest.split_at(val.min(rest.len()));
+    [a.to_vec(), b.to_vec(), c.to_vec()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn splits_are_80_10_10_and_none_is_empty_from_three_objects() {
+        for (n, sizes) in [
+            (3, [1, 1, 1]),
+            (5, [3, 1, 1]),
+            (9, [7, 1, 1]),
+            (10, [8, 1, 1]),
+            (12, [10, 1, 1]),
+            (200, [160, 20, 20]),
+            (1000, [800, 100, 100]),
+        ] {
+            let s = split(n, 7);
+            assert_eq!(s.clone().map(|v| v.len()), sizes, "{n} objects");
+            let mut all: Vec<usize> = s.concat();
+            all.sort();
+            assert_eq!(all, (0..n).collect::<Vec<_>>());
+        }
+    }
+}

@@ -1,0 +1,238 @@
+//! The dataset on disk: `{train,val,test}.npz` and `manifest.json`, readable by numpy alone.
+//!
+//! Each split streams through an [`NpzStream`]: objects are made a batch at a time (in
+//! parallel, collected in order) and appended, so memory holds one batch, not the dataset.
+//! Everything is written into a temporary folder inside `out` and moved into place at the end.
+
+use super::{object, split, DatasetError, Object, Spec, GENERATOR_VERSION};
+use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
+use crate::labels::{class_index, class_names};
+use knack_formats::npz::{ArrayId, NpzStream};
+use knack_formats::FileError;
+use knack_geometry::{CloudSpec, Segmenter};
+use rayon::prelude::*;
+use serde_json::json;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+/// Names, in order, of the arrays in each split's `.npz`.
+pub const ARRAYS: [&str; 12] = [
+    "features",
+    "offsets",
+    "object",
+    "velocity_class",
+    "velocity_value",
+    "orientation_class",
+    "orientation_value",
+    "points",
+    "sa1_centroids",
+    "sa1_groups",
+    "sa2_centroids",
+    "sa2_groups",
+];
+
+/// Objects made at once: enough to keep every core busy, few enough to keep memory flat.
+const BATCH: usize = 32;
+
+/// What was written.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Summary {
+    pub samples: [usize; 3],
+    pub objects: [usize; 3],
+    pub steps: [usize; 3],
+    pub longest: usize,
+}
+
+/// One split's arrays, in [`ARRAYS`] order.
+struct SplitWriter {
+    npz: NpzStream,
+    ids: [ArrayId; 12],
+    offset: i64,
+    objects: usize,
+    samples: usize,
+    longest: usize,
+}
+
+impl SplitWriter {
+    fn new(dir: &Path, cloud: &CloudSpec) -> Result<Self, FileError> {
+        let mut npz = NpzStream::new(dir);
+        let [l1, l2] = cloud.levels;
+        let ids = [
+            npz.array::<f32>(ARRAYS[0], &[FEATURES])?,
+            npz.array::<i64>(ARRAYS[1], &[])?,
+            npz.array::<i64>(ARRAYS[2], &[])?,
+            npz.array::<i64>(ARRAYS[3], &[])?,
+            npz.array::<f32>(ARRAYS[4], &[])?,
+            npz.array::<i64>(ARRAYS[5], &[])?,
+            npz.array::<f32>(ARRAYS[6], &[])?,
+            npz.array::<f32>(ARRAYS[7], &[cloud.points, 3])?,
+            npz.array::<i32>(ARRAYS[8], &[l1.centroids])?,
+            npz.array::<i32>(ARRAYS[9], &[l1.centroids, l1.samples])?,
+            npz.array::<i32>(ARRAYS[10], &[l2.centroids])?,
+            npz.array::<i32>(ARRAYS[11], &[l2.centroids, l2.samples])?,
+        ];
+        let offsets = ids[1];
+        let mut w = Self {
+            npz,
+            ids,
+            offset: 0,
+            objects: 0,
+            samples: 0,
+            longest: 0,
+        };
+        w.npz
+            .push(offsets, &[0i64])
+            .map_err(|e| FileError::io(dir, e))?;
+        Ok(w)
+    }
+
+    fn push(&mut self, o: &Object) -> std::io::Result<()> {
+        let [features, offsets, object, vc, vv, oc, ov, points, c1, g1, c2, g2] = self.ids;
+        let index = self.objects as i64;
+        for d in &o.demos {
+            self.npz.push(features, d.features.as_flattened())?;
+            self.offset += d.features.len() as i64;
+            self.npz.push(offsets, &[self.offset])?;
+            self.npz.push(object, &[index])?;
+            self.npz
+                .push(vc, &[class_index(d.rules[0].target) as i64])?;
+            self.npz.push(vv, &[d.rules[0].value])?;
+            self.npz
+                .push(oc, &[class_index(d.rules[1].target) as i64])?;
+            self.npz.push(ov, &[d.rules[1].value])?;
+            self.longest = self.longest.max(d.features.len());
+        }
+        let ints = |v: &[u32]| v.iter().map(|&i| i as i32).collect::<Vec<i32>>();
+        self.npz.push(points, o.cloud.points.as_flattened())?;
+        self.npz.push(c1, &ints(&o.cloud.centroids[0]))?;
+        self.npz.push(g1, &ints(&o.cloud.groups[0]))?;
+        self.npz.push(c2, &ints(&o.cloud.centroids[1]))?;
+        self.npz.push(g2, &ints(&o.cloud.groups[1]))?;
+        self.objects += 1;
+        self.samples += o.demos.len();
+        Ok(())
+    }
+
+    /// Each array's shape as the manifest lists it.
+    fn shapes(&self, cloud: &CloudSpec) -> serde_json::Value {
+        let [l1, l2] = cloud.levels;
+        let (steps, n, o) = (self.offset as usize, self.samples, self.objects);
+        json!({
+            "features": [steps, FEATURES], "offsets": [n + 1],
+            "object": [n], "velocity_class": [n],
+            "velocity_value": [n], "orientation_class": [n],
+            "orientation_value": [n], "points": [o, cloud.points, 3],
+            "sa1_centroids": [o, l1.centroids], "sa1_groups": [o, l1.centroids, l1.samples],
+            "sa2_centroids": [o, l2.centroids], "sa2_groups": [o, l2.centroids, l2.samples],
+        })
+    }
+
+    /// Mean and standard deviation of the first four feature columns (dt, velocity), read back
+    /// from what was written: every value over the row count, summed in row order.
+    fn statistics(&mut self) -> std::io::Result<([f64; 4], [f64; 4])> {
+        let rows = self.offset as usize;
+        let n = rows.max(1) as f64;
+        let mut mean = [0.0; 4];
+        let mut var = [0.0; 4];
+        for pass in 0..2 {
+            let mut reader = self.npz.read_back(self.ids[0])?;
+            let mut row = [0u8; 4 * FEATURES];
+            for _ in 0..rows {
+                reader.read_exact(&mut row)?;
+                for k in 0..4 {
+                    let b = [row[4 * k], row[4 * k + 1], row[4 * k + 2], row[4 * k + 3]];
+                    let x = f64::from(f32::from_le_bytes(b));
+                    if pass == 0 {
+                        mean[k] += x / n;
+                    } else {
+                        var[k] += (x - mean[k]).powi(2) / n;
+                    }
+                }
+            }
+        }
+        Ok((mean, var.map(|v| v.sqrt().max(1e-9))))
+    }
+}
+
+/// Removes a folder when dropped (the temporary one, whatever happens).
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+pub fn write_dataset(
+    spec: &Spec,
+    cloud: &CloudSpec,
+    out: &Path,
+    progress: &(dyn Fn(u64) + Sync),
+) -> Result<Summary, DatasetError> {
+    std::fs::create_dir_all(out).map_err(|e| FileError::io(out, e))?;
+    let tmp = TempDir(out.join(format!(".knack-generate-{}", std::process::id())));
+    std::fs::create_dir_all(&tmp.0).map_err(|e| FileError::io(&tmp.0, e))?;
+    let names = ["train", "val", "test"];
+    let mut summary = Summary {
+        samples: [0; 3],
+        objects: [0; 3],
+        steps: [0; 3],
+        longest: 0,
+    };
+    let mut shapes = serde_json::Map::new();
+    let mut stats = None;
+    for (k, ids) in split(spec.objects(), spec.seed).iter().enumerate() {
+        let mut w = SplitWriter::new(&tmp.0, cloud)?;
+        let file = tmp.0.join(format!("{}.npz", names[k]));
+        let io = |e| FileError::io(&file, e);
+        for batch in ids.chunks(BATCH) {
+            let made: Vec<Object> = batch
+                .par_iter()
+                .map(|&i| {
+                    let o = object(spec, i, cloud);
+                    progress(spec.demos_on(i) as u64);
+                    o
+                })
+                .collect::<Result<_, _>>()?;
+            for o in &made {
+                w.push(o).map_err(io)?;
+            }
+        }
+        summary.samples[k] = w.samples;
+        summary.objects[k] = w.objects;
+        summary.steps[k] = w.offset as usize;
+        summary.longest = summary.longest.max(w.longest);
+        if k == 0 {
+            stats = Some(w.statistics().map_err(io)?);
+        }
+        shapes.insert(names[k].into(), w.shapes(cloud));
+        let f = std::fs::File::create(&file).map_err(io)?;
+        w.npz.finish(f).map_err(io)?.sync_all().map_err(io)?;
+    }
+    let (mean, std) = stats.unwrap_or(([0.0; 4], [1.0; 4]));
+    let manifest = json!({
+        "generator": "knack generate",
+        "generator_version": GENERATOR_VERSION,
+        "knack_version": env!("CARGO_PKG_VERSION"),
+        "spec": spec,
+        "control": format!("{:?}", knack_core::ControlParams::default()),
+        "segmentation": format!("{:?}", Segmenter::default()),
+        "sample_spacing_m": SAMPLE_SPACING,
+        "features": FEATURE_NAMES,
+        "feature_mean": [mean[0], mean[1], mean[2], mean[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        "feature_std": [std[0], std[1], std[2], std[3], 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        "classes": class_names(),
+        "cloud": cloud,
+        "arrays": ARRAYS,
+        "shapes": shapes,
+        "summary": summary,
+    });
+    let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
+    let manifest_file = tmp.0.join("manifest.json");
+    std::fs::write(&manifest_file, text).map_err(|e| FileError::io(&manifest_file, e))?;
+    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
+        let (from, to) = (tmp.0.join(name), out.join(name));
+        std::fs::rename(&from, &to).map_err(|e| FileError::io(&to, e))?;
+    }
+    Ok(summary)
+}

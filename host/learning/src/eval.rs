@@ -1,0 +1,66 @@
+//! `knack eval`: a model on a dataset split, scored as the trainer scores it.
+
+use crate::dataset::SplitData;
+use crate::infer::{ModelError, RuleModel};
+use crate::labels::NONE;
+use crate::metrics::{metrics, Metrics};
+
+/// One predicted value against the truth (the paper's Fig. 2 plots these).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction {
+    /// 0 velocity, 1 orientation.
+    pub rule: usize,
+    /// The true class index.
+    pub class: usize,
+    pub truth: f32,
+    pub predicted: f32,
+}
+
+/// What an evaluation gives.
+#[derive(Clone, Debug)]
+pub struct Evaluation {
+    /// The network's own values (what the trainer scores), with the injected values' errors.
+    pub metrics: Metrics,
+    /// Every active rule's predicted value against its true one.
+    pub predictions: Vec<Prediction>,
+}
+
+/// Scores `model` on `data`; `progress` hears of each sample done. The CAD branch runs once
+/// per workpiece; the split is walked once, so the time is linear in its size.
+pub fn evaluate(
+    model: &RuleModel,
+    data: &SplitData,
+    progress: &dyn Fn(u64),
+) -> Result<Evaluation, ModelError> {
+    let embeddings = data
+        .clouds
+        .iter()
+        .map(|c| model.embed(c))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut classes = Vec::with_capacity(data.len());
+    let mut values = Vec::with_capacity(data.len());
+    let mut injected = Vec::with_capacity(data.len());
+    for (i, &object) in data.object.iter().enumerate() {
+        let inferred = model.infer_embedded(data.features_of(i), &embeddings[object])?;
+        classes.push(inferred.class_index);
+        values.push(inferred.raw_values);
+        injected.push(inferred.rules.map(|r| r.value));
+        progress(1);
+    }
+    let network = metrics(&data.classes, &data.values, &classes, &values);
+    let injected = metrics(&data.classes, &data.values, &classes, &injected);
+    let predictions = (0..data.len())
+        .flat_map(|i| (0..2).map(move |k| (i, k)))
+        .filter(|&(i, k)| data.classes[i][k] != NONE)
+        .map(|(i, k)| Prediction {
+            rule: k,
+            class: data.classes[i][k],
+            truth: data.values[i][k],
+            predicted: values[i][k],
+        })
+        .collect();
+    Ok(Evaluation {
+        metrics: network.with_injected(&injected),
+        predictions,
+    })
+}

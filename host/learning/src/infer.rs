@@ -1,0 +1,404 @@
+//! Rule inference: the trainer's ONNX model, loaded once by tract into an optimised plan.
+//!
+//! The model's metadata says which features and point clouds it was trained on; loading checks
+//! it against this build (format, feature names, sample spacing, cloud sampling) and checks the
+//! graph's inputs and outputs, so a wrong or stale model fails at load with a reason rather
+//! than giving silent nonsense. Features and clouds come from the same Rust code that produced
+//! the training data.
+//!
+//! The graph is cut at its `cad_embedding` output into two parts: the CAD branch, which depends
+//! only on the workpiece ([`RuleModel::embed`], once per workpiece), and the rest
+//! ([`RuleModel::infer_embedded`], once per demonstration).
+//!
+//! The demonstration part runs on plans optimised for a concrete length: a demonstration is
+//! padded (features and mask zero, as in a training batch, which the graph masks out exactly)
+//! to the next multiple of [`LENGTH_BUCKET`] steps, and each such length gets its plan the
+//! first time it is seen. tract picks its matrix kernels and reduction paths by the shapes it
+//! knows, and a concrete length runs faster than a symbolic one (BENCHMARKS.md). There are at
+//! most as many plans as multiples of the bucket up to the longest demonstration seen.
+
+use crate::features::{
+    features, resample, straight_steady_state, FEATURES, FEATURE_NAMES, SAMPLE_SPACING,
+};
+use crate::labels::target_of;
+use knack_core::{ControlParams, Rule, RuleKind, Target};
+use knack_formats::{Mesh, Sample};
+use knack_geometry::{Cloud, CloudSpec};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use tract_onnx::prelude::*;
+
+/// The model format this build reads (written by `train/knack_train/export.py`).
+pub const FORMAT: &str = "knack-rules/3";
+const INPUTS: [&str; 7] = [
+    "features",
+    "mask",
+    "points",
+    "sa1_centroids",
+    "sa1_groups",
+    "sa2_centroids",
+    "sa2_groups",
+];
+const OUTPUTS: [&str; 4] = [
+    "velocity_logits",
+    "orientation_logits",
+    "values",
+    "cad_embedding",
+];
+
+/// Seed of the point cloud sampled from a workpiece's mesh at inference.
+pub const CLOUD_SEED: u64 = 0;
+
+/// Demonstrations are padded to a multiple of this many steps, one optimised plan per multiple.
+pub const LENGTH_BUCKET: usize = 64;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{file}: not a readable ONNX model: {what}")]
+    Unreadable { file: PathBuf, what: String },
+    #[error("{file}: incompatible model: {what}")]
+    Incompatible { file: PathBuf, what: String },
+    #[error("inference failed: {0}")]
+    Run(String),
+    #[error("the demonstration has {0} feature rows; at least 2 are needed")]
+    TooShort(usize),
+}
+
+type Plan = std::sync::Arc<TypedRunnableModel>;
+
+/// A loaded rule-inference model: the graph cut at the CAD embedding into two parts, one run
+/// once per workpiece (the point cloud to its embedding), one per demonstration (features and
+/// the embedding to rules; a plan per padded length, made when first needed).
+pub struct RuleModel {
+    cad: Plan,
+    rules: TypedModel,
+    steps: Symbol,
+    plans: Mutex<HashMap<usize, Plan>>,
+    cloud: CloudSpec,
+    family: String,
+}
+
+/// A workpiece's CAD embedding, as [`RuleModel::embed`] computed it.
+#[derive(Clone, Debug)]
+pub struct CadEmbedding(Tensor);
+
+/// Inferred rules (velocity, then orientation), with the probability of each chosen class.
+///
+/// The network chooses each rule's class and regresses its value. A rule it targets at
+/// straights gets the value the demonstration itself shows there instead, where the
+/// straights settled ([`straight_steady_state`], closer than the network's regression on the
+/// test sets: MODELS.md); corners are too short to settle and keep the network's value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Inference {
+    pub rules: [Rule; 2],
+    pub confidence: [f32; 2],
+    pub class_index: [usize; 2],
+    /// The regression values as the network gave them (what `knack eval` scores, as the
+    /// trainer does), before a `none` class neutralises them or a steady-state reading
+    /// replaces them.
+    pub raw_values: [f32; 2],
+}
+
+impl RuleModel {
+    /// Loads, checks and optimises the model in `file`.
+    pub fn load(file: &Path) -> Result<Self, ModelError> {
+        let unreadable = |what: String| ModelError::Unreadable {
+            file: file.to_path_buf(),
+            what,
+        };
+        let mut bytes = Vec::new();
+        std::io::Read::read_to_end(
+            &mut knack_formats::open_regular(file).map_err(|e| unreadable(e.to_string()))?,
+            &mut bytes,
+        )
+        .map_err(|e| unreadable(e.to_string()))?;
+        Self::from_bytes(&bytes, file)
+    }
+
+    /// Loads, checks and optimises a model held in memory; `name` names it in errors.
+    pub fn from_bytes(bytes: &[u8], name: &Path) -> Result<Self, ModelError> {
+        let unreadable = |what: String| ModelError::Unreadable {
+            file: name.to_path_buf(),
+            what,
+        };
+        let incompatible = |what: String| ModelError::Incompatible {
+            file: name.to_path_buf(),
+            what,
+        };
+        let onnx = tract_onnx::onnx();
+        let proto = onnx
+            .proto_model_for_read(&mut std::io::Cursor::new(bytes))
+            .map_err(|e| unreadable(format!("{e:#}")))?;
+        let meta: HashMap<String, String> = proto
+            .metadata_props
+            .iter()
+            .map(|p| (p.key.clone(), p.value.clone()))
+            .collect();
+        let get = |k: &str| {
+            meta.get(k)
+                .cloned()
+                .ok_or_else(|| incompatible(format!("metadata `{k}` is missing")))
+        };
+        if get("format")? != FORMAT {
+            return Err(incompatible(format!(
+                "format {:?}, this build reads {FORMAT:?}",
+                get("format")?
+            )));
+        }
+        let names = FEATURE_NAMES.join(",");
+        if get("features")? != names {
+            return Err(incompatible(format!(
+                "features {:?}, expected {names:?}",
+                get("features")?
+            )));
+        }
+        let spacing: f32 = get("sample_spacing_m")?
+            .parse()
+            .map_err(|_| incompatible("bad sample_spacing_m".into()))?;
+        if (spacing - SAMPLE_SPACING).abs() > 1e-9 {
+            return Err(incompatible(format!(
+                "trained at sample spacing {spacing} m, this build uses {SAMPLE_SPACING} m"
+            )));
+        }
+        let cloud: CloudSpec = serde_json::from_str(&get("cloud")?)
+            .map_err(|e| incompatible(format!("metadata `cloud`: {e}")))?;
+        let model = onnx
+            .model_for_proto_model(&proto)
+            .map_err(|e| unreadable(format!("{e:#}")))?;
+        let names: Vec<String> = model
+            .input_outlets()
+            .map_err(|e| unreadable(e.to_string()))?
+            .iter()
+            .map(|o| model.node(o.node).name.clone())
+            .collect();
+        if names != INPUTS {
+            return Err(incompatible(format!(
+                "inputs {names:?}, expected {INPUTS:?}"
+            )));
+        }
+        let outputs = model
+            .output_outlets()
+            .map_err(|e| unreadable(e.to_string()))?
+            .len();
+        if outputs != OUTPUTS.len() {
+            return Err(incompatible(format!(
+                "{outputs} outputs, expected {OUTPUTS:?}"
+            )));
+        }
+        let steps = model.symbols.sym("steps");
+        let [l1, l2] = cloud.levels;
+        let facts: [InferenceFact; 7] = [
+            f32::fact([1.to_dim(), steps.to_dim(), FEATURES.to_dim()]).into(),
+            f32::fact([1.to_dim(), steps.to_dim()]).into(),
+            f32::fact([1, cloud.points, 3]).into(),
+            i64::fact([1, l1.centroids]).into(),
+            i64::fact([1, l1.centroids, l1.samples]).into(),
+            i64::fact([1, l2.centroids]).into(),
+            i64::fact([1, l2.centroids, l2.samples]).into(),
+        ];
+        let mut model = model;
+        for (i, fact) in facts.into_iter().enumerate() {
+            model = model
+                .with_input_fact(i, fact)
+                .map_err(|e| incompatible(format!("input {}: {e:#}", INPUTS[i])))?;
+        }
+        let typed = model
+            .into_typed()
+            .map_err(|e| incompatible(format!("cannot type the graph: {e:#}")))?;
+        let (cad, rules) = split_at_embedding(typed).map_err(|e| incompatible(format!("{e:#}")))?;
+        let model = Self {
+            cad,
+            rules,
+            steps,
+            plans: Mutex::default(),
+            cloud,
+            family: get("family")?,
+        };
+        // A graph that cannot be planned fails here, not at the first demonstration.
+        model
+            .plan_for(LENGTH_BUCKET)
+            .map_err(|e| incompatible(format!("cannot plan the demonstration part: {e}")))?;
+        Ok(model)
+    }
+
+    /// The demonstration part's plan for `steps` (a multiple of [`LENGTH_BUCKET`]).
+    fn plan_for(&self, steps: usize) -> Result<Plan, ModelError> {
+        let mut plans = self
+            .plans
+            .lock()
+            .map_err(|_| ModelError::Run("a thread panicked while planning".into()))?;
+        if let Some(plan) = plans.get(&steps) {
+            return Ok(plan.clone());
+        }
+        let length = HashMap::from([(self.steps.clone(), TDim::Val(steps as i64))]);
+        let plan = self
+            .rules
+            .set_symbols(&length)
+            .and_then(|m| m.into_optimized()?.into_runnable())
+            .map_err(run_error)?;
+        plans.insert(steps, plan.clone());
+        Ok(plan)
+    }
+
+    /// The cloud sampling the model was trained with.
+    pub fn cloud_spec(&self) -> &CloudSpec {
+        &self.cloud
+    }
+
+    /// The family the model was trained on.
+    pub fn family(&self) -> &str {
+        &self.family
+    }
+
+    /// The rules a demonstration shows on its workpiece: resampled, turned into features, the
+    /// workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and inferred. Every command that
+    /// infers from a demonstration goes through here.
+    pub fn infer_demonstration(
+        &self,
+        demo: &[Sample],
+        cad: &Mesh,
+    ) -> Result<Inference, ModelError> {
+        let cloud = self.cloud.cloud(cad, CLOUD_SEED);
+        self.infer(&features(&resample(demo.iter().copied())), &cloud)
+    }
+
+    /// Rules from one demonstration's features and its workpiece's cloud.
+    pub fn infer(
+        &self,
+        features: &[[f32; FEATURES]],
+        cloud: &Cloud,
+    ) -> Result<Inference, ModelError> {
+        self.infer_embedded(features, &self.embed(cloud)?)
+    }
+
+    /// The CAD embedding of a workpiece's cloud: computed once per workpiece, it serves every
+    /// demonstration on it ([`Self::infer_embedded`]).
+    pub fn embed(&self, cloud: &Cloud) -> Result<CadEmbedding, ModelError> {
+        let points: Vec<f32> = cloud.points.iter().flatten().copied().collect();
+        let ints = |v: &[u32]| v.iter().map(|&i| i64::from(i)).collect::<Vec<i64>>();
+        let [l1, l2] = self.cloud.levels;
+        let inputs: TVec<TValue> = tvec![
+            tensor_from(&[1, self.cloud.points, 3], points)?.into(),
+            tensor_from(&[1, l1.centroids], ints(&cloud.centroids[0]))?.into(),
+            tensor_from(&[1, l1.centroids, l1.samples], ints(&cloud.groups[0]))?.into(),
+            tensor_from(&[1, l2.centroids], ints(&cloud.centroids[1]))?.into(),
+            tensor_from(&[1, l2.centroids, l2.samples], ints(&cloud.groups[1]))?.into(),
+        ];
+        let mut out = self.cad.run(inputs).map_err(run_error)?;
+        let embedding = out
+            .pop()
+            .ok_or_else(|| ModelError::Run("no CAD embedding came out".into()))?;
+        Ok(CadEmbedding(embedding.into_tensor()))
+    }
+
+    /// Rules from one demonstration's features and its workpiece's CAD embedding.
+    pub fn infer_embedded(
+        &self,
+        features: &[[f32; FEATURES]],
+        cad: &CadEmbedding,
+    ) -> Result<Inference, ModelError> {
+        if features.len() < 2 {
+            return Err(ModelError::TooShort(features.len()));
+        }
+        let t = features.len();
+        let padded = t.div_ceil(LENGTH_BUCKET) * LENGTH_BUCKET;
+        let mut flat: Vec<f32> = features.iter().flatten().copied().collect();
+        flat.resize(padded * FEATURES, 0.0);
+        let mut mask = vec![1.0f32; t];
+        mask.resize(padded, 0.0);
+        let inputs: TVec<TValue> = tvec![
+            tensor_from(&[1, padded, FEATURES], flat)?.into(),
+            tensor_from(&[1, padded], mask)?.into(),
+            cad.0.clone().into(),
+        ];
+        let out = self.plan_for(padded)?.run(inputs).map_err(run_error)?;
+        let view = |i: usize| -> Result<Vec<f32>, ModelError> {
+            let t = out
+                .get(i)
+                .ok_or_else(|| ModelError::Run(format!("output {} missing", OUTPUTS[i])))?;
+            Ok(t.to_plain_array_view::<f32>()
+                .map_err(run_error)?
+                .iter()
+                .copied()
+                .collect())
+        };
+        let (v, o, values) = (view(0)?, view(1)?, view(2)?);
+        let pick = |logits: &[f32]| {
+            let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
+            let sum: f32 = exp.iter().sum();
+            let best = (0..exp.len()).fold(0, |b, i| if exp[i] > exp[b] { i } else { b });
+            (best, exp[best] / sum)
+        };
+        let (vc, vp) = pick(&v);
+        let (oc, op) = pick(&o);
+        let raw = [
+            values.first().copied().unwrap_or(1.0),
+            values.get(1).copied().unwrap_or(0.0),
+        ];
+        // The demonstrations were recorded at the controller's default gains, as the training
+        // data were (the features carry absolute speeds).
+        let steady = straight_steady_state(features, ControlParams::default().nominal_speed());
+        let rule = |kind: RuleKind, class: usize, k: usize| {
+            let target = target_of(class);
+            let (lo, hi) = kind.range();
+            let value = match (target, steady[k]) {
+                (Target::None, _) => kind.neutral(),
+                (Target::Straight, Some(read)) => read.clamp(lo, hi),
+                _ => raw[k].clamp(lo, hi),
+            };
+            Rule {
+                kind,
+                target,
+                value,
+            }
+        };
+        Ok(Inference {
+            rules: [
+                rule(RuleKind::VelocityScale, vc, 0),
+                rule(RuleKind::OrientationOffset, oc, 1),
+            ],
+            confidence: [vp, op],
+            class_index: [vc, oc],
+            raw_values: raw,
+        })
+    }
+}
+
+fn run_error(e: TractError) -> ModelError {
+    ModelError::Run(format!("{e:#}"))
+}
+
+/// Cuts the typed graph at its `cad_embedding` output (the last): the CAD plan runs the cloud
+/// inputs to the embedding; the rules graph (decluttered, its length still symbolic) takes the
+/// features, the mask and an embedding fed in where the CAD branch was, and gives the rule
+/// outputs.
+fn split_at_embedding(mut model: TypedModel) -> TractResult<(Plan, TypedModel)> {
+    let inputs = model.input_outlets()?.to_vec();
+    let outputs = model.output_outlets()?.to_vec();
+    let (&embedding, rule_outputs) = outputs
+        .split_last()
+        .ok_or_else(|| anyhow::anyhow!("the graph has no outputs"))?;
+    let mut cad = model.clone();
+    cad.set_input_outlets(inputs.get(2..).unwrap_or_default())?;
+    cad.select_output_outlets(&[embedding])?;
+    let fact = model.outlet_fact(embedding)?.clone();
+    let consumers = model.outlet_successors(embedding).to_vec();
+    let fed = model.add_source("cad_embedding", fact)?;
+    for inlet in consumers {
+        model.add_edge(fed, inlet)?;
+    }
+    model.set_input_outlets(&[inputs[0], inputs[1], fed])?;
+    model.select_output_outlets(rule_outputs)?;
+    Ok((
+        cad.into_optimized()?.into_runnable()?,
+        model.into_decluttered()?,
+    ))
+}
+
+fn tensor_from<T: Datum + Copy>(shape: &[usize], data: Vec<T>) -> Result<Tensor, ModelError> {
+    tract_ndarray::Array::from_shape_vec(shape, data)
+        .map(Tensor::from)
+        .map_err(|e| ModelError::Run(format!("input shape {shape:?}: {e}")))
+}

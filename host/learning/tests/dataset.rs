@@ -1,0 +1,55 @@
+//! `knack generate`'s files: byte-identical for any thread count, and complete.
+
+use knack_geometry::Family;
+use knack_learning::dataset::{generate, Spec};
+use knack_learning::features::FEATURES;
+use ndarray::{Array1, Array2, Array3};
+use ndarray_npy::NpzReader;
+
+fn run(threads: usize, dir: &std::path::Path) {
+    let spec = Spec {
+        family: Family::Lshape,
+        count: 30,
+        seed: 11,
+        demos_per_object: 3,
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| generate(&spec, dir, &|_| {})).unwrap();
+}
+
+#[test]
+fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
+    let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    run(1, a.path());
+    run(2, b.path());
+    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
+        let (x, y) = (
+            std::fs::read(a.path().join(name)).unwrap(),
+            std::fs::read(b.path().join(name)).unwrap(),
+        );
+        assert!(x == y, "{name} differs between 1 and 2 threads");
+    }
+    let mut npz = NpzReader::new(std::fs::File::open(a.path().join("train.npz")).unwrap()).unwrap();
+    let features: Array2<f32> = npz.by_name("features").unwrap();
+    let offsets: Array1<i64> = npz.by_name("offsets").unwrap();
+    let object: Array1<i64> = npz.by_name("object").unwrap();
+    let vclass: Array1<i64> = npz.by_name("velocity_class").unwrap();
+    let points: Array3<f32> = npz.by_name("points").unwrap();
+    let groups: Array3<i32> = npz.by_name("sa1_groups").unwrap();
+    assert_eq!(features.ncols(), FEATURES);
+    assert_eq!(offsets.len(), object.len() + 1);
+    assert_eq!(*offsets.last().unwrap() as usize, features.nrows());
+    assert_eq!(object.len(), 24, "8 of 10 objects, 3 demonstrations each");
+    assert_eq!(points.shape(), &[8, 1024, 3]);
+    assert_eq!(groups.shape(), &[8, 512, 32]);
+    assert!(vclass.iter().all(|&c| (0..3).contains(&c)));
+    assert!(features.iter().all(|v| v.is_finite()));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["shapes"]["train"]["features"][1], FEATURES);
+    assert_eq!(manifest["feature_std"].as_array().unwrap().len(), FEATURES);
+    assert_eq!(manifest["features"][FEATURES - 1], "corner");
+}

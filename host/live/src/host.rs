@@ -1,0 +1,149 @@
+//! The host's side of the wire (`knack host`): publishes a tagged path and rules to a
+//! controller, keeps its heartbeat, can publish updated rules mid-run, and collects the
+//! controller's telemetry.
+
+use crate::realtime::now_ns;
+use crate::{host_path, LiveError};
+use knack_core::{RuleSet, Waypoint};
+use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
+use knack_shm::{
+    drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry, FORMAT,
+};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// What the host feeds and for how long.
+#[derive(Clone, Debug)]
+pub struct Feed {
+    pub service: String,
+    pub path: Vec<Waypoint>,
+    pub rules: RuleSet,
+    /// Publish `.1` as the next rule set `.0` after the path was published.
+    pub update: Option<(Duration, RuleSet)>,
+    /// Stop once the controller reports the path done under the last rule set sent.
+    pub until_done: bool,
+    /// Stop after this long in any case.
+    pub timeout: Duration,
+}
+
+/// What came back.
+#[derive(Clone, Debug, Default)]
+pub struct Fed {
+    pub path_id: u64,
+    /// Every telemetry sample received, in order.
+    pub telemetry: Vec<Telemetry>,
+    /// Sequence, publication to first telemetry showing it (µs), per rule set sent.
+    pub round_trips: Vec<(u64, Option<f64>)>,
+    pub done: bool,
+    /// Telemetry stopped for [`CONTROLLER_SILENCE`] after it had started.
+    pub controller_lost: bool,
+}
+
+const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
+const POLL: Duration = Duration::from_millis(1);
+/// Silence after which the host gives up on a controller it had heard.
+pub const CONTROLLER_SILENCE: Duration = Duration::from_secs(2);
+
+/// Feeds the controller on `feed.service` until done, timed out or `stop`.
+pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
+    let bus = Bus::open(&feed.service)?;
+    let rules_out = bus.rules_publisher()?;
+    let path_out = bus.path_publisher()?;
+    let heartbeat_out = bus.heartbeat_publisher()?;
+    let telemetry_in = bus.telemetry_subscriber()?;
+    let path = host_path(&feed.path)?;
+    let mut fed = Fed {
+        path_id: path.fingerprint().max(1),
+        ..Fed::default()
+    };
+    let started = Instant::now();
+    let mut beat = 0u64;
+    let mut next_beat = started;
+    let mut pending: Vec<(u64, u64)> = Vec::new();
+    let publish = |sequence: u64, rules: &RuleSet, fed: &mut Fed, pending: &mut Vec<(u64, u64)>| {
+        let sent = now_ns();
+        fed.round_trips.push((sequence, None));
+        pending.push((sequence, sent));
+        send(&rules_out, RuleSetMessage::new(sequence, rules, sent))
+    };
+    send(&heartbeat_out, heartbeat(beat))?;
+    publish(1, &feed.rules, &mut fed, &mut pending)?;
+    for chunk in PathChunk::split(fed.path_id, &feed.path) {
+        send(&path_out, chunk)?;
+    }
+    let mut update = feed.update.clone();
+    let mut last_sequence = 1;
+    let mut heard = None;
+    while started.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
+        refresh(&rules_out)?;
+        refresh(&path_out)?;
+        if Instant::now() >= next_beat {
+            beat += 1;
+            send(&heartbeat_out, heartbeat(beat))?;
+            next_beat += HEARTBEAT_PERIOD;
+        }
+        if let Some((_, rules)) = update.take_if(|(after, _)| started.elapsed() >= *after) {
+            last_sequence += 1;
+            publish(last_sequence, &rules, &mut fed, &mut pending)?;
+        }
+        drain(&telemetry_in, |t| {
+            pending.retain(|&(sequence, sent)| {
+                if t.rule_sequence == sequence {
+                    let rtt = now_ns().saturating_sub(sent) as f64 / 1000.0;
+                    if let Some(r) = fed.round_trips.iter_mut().find(|r| r.0 == sequence) {
+                        r.1 = Some(rtt);
+                    }
+                    false
+                } else {
+                    true
+                }
+            });
+            fed.done |= t.done == 1
+                && t.path_id == fed.path_id
+                && t.rule_sequence == last_sequence
+                && update.is_none();
+            fed.telemetry.push(t);
+            heard = Some(Instant::now());
+        })?;
+        if heard.is_some_and(|h| h.elapsed() > CONTROLLER_SILENCE) {
+            fed.controller_lost = true;
+            break;
+        }
+        if feed.until_done && fed.done {
+            break;
+        }
+        std::thread::sleep(POLL);
+    }
+    Ok(fed)
+}
+
+fn heartbeat(sequence: u64) -> Heartbeat {
+    Heartbeat {
+        format: FORMAT,
+        reserved: 0,
+        sequence,
+    }
+}
+
+/// The telemetry of a run (from its path's first tick) as a trajectory CSV: each sample's time
+/// is its core tick over the rate the controller reports.
+pub fn write_telemetry(w: &mut dyn std::io::Write, telemetry: &[Telemetry]) -> std::io::Result<()> {
+    let rate = telemetry
+        .iter()
+        .map(|t| t.rate_hz)
+        .find(|&r| r > 0)
+        .unwrap_or(1);
+    let mut out = TrajectoryWriter::new(w, rate, 1)?;
+    for s in telemetry.iter().filter(|s| s.path_id != 0) {
+        out.row(&Row {
+            tick: s.tick,
+            position: s.position,
+            orientation: s.orientation,
+            velocity: s.velocity,
+            speed: s.speed,
+            segment: s.segment_class(),
+            stroke: s.stroke,
+        })?;
+    }
+    out.finish().map(drop)
+}

@@ -1,0 +1,309 @@
+//! The controller's record of what it applied and when, and its offline replay.
+//!
+//! A record holds every rule set and every path the controller took, each with the core tick
+//! at whose start it took effect, the waypoints exactly as they came off the wire (before the
+//! core's validation), the tick count and the digest of every output. `knack replay` feeds the
+//! same arrivals through [`Running::apply`], as the live loop did; determinism means the
+//! digests are equal.
+//!
+//! The live loop records into a [`Recorder`] whose buffers are allocated before the first tick
+//! and never grow: a recorded tick allocates nothing. When they are full, the record stops at
+//! that tick (with the digest up to it), so what was recorded still replays bit-identically.
+
+use crate::running::{Arrivals, Running, Took};
+use crate::HostPath;
+use knack_core::{ControlParams, Fnv64, Output, Rule, RuleSet, Waypoint};
+use knack_formats::{output, read_json, FileError};
+use knack_shm::{PathChunk, PATH_CAPACITY};
+use serde::{Deserialize, Serialize};
+use std::ops::Range;
+use std::path::Path;
+
+/// Record format written and read.
+pub const FORMAT: u32 = 1;
+/// Rule sets and paths a record holds.
+pub const EVENTS: usize = 1024;
+/// Path chunks a record holds: four paths of full capacity.
+pub const CHUNKS: usize = 4 * (PATH_CAPACITY / knack_shm::CHUNK);
+
+enum Event {
+    Rules {
+        tick: u64,
+        sequence: u64,
+        rules: RuleSet,
+    },
+    Path {
+        tick: u64,
+        id: u64,
+        chunks: Range<usize>,
+    },
+}
+
+/// What the live loop records, in buffers of fixed capacity.
+pub struct Recorder {
+    params: ControlParams,
+    enabled: bool,
+    events: Vec<Event>,
+    chunks: Vec<PathChunk>,
+    /// Chunks of paths that took effect; those after are of the path being received.
+    committed: usize,
+    /// The chunks of the path being received did not fit.
+    overflowed: bool,
+    /// Where the record ends when the buffers filled: (core tick, digest up to it).
+    cut: Option<(u64, u64)>,
+    ticks: u64,
+    digest: u64,
+}
+
+impl Recorder {
+    /// A recorder that keeps what it is given when `enabled` (allocating its buffers now).
+    pub fn new(enabled: bool, params: ControlParams) -> Self {
+        let (events, chunks) = if enabled {
+            (Vec::with_capacity(EVENTS), Vec::with_capacity(CHUNKS))
+        } else {
+            (Vec::new(), Vec::new())
+        };
+        Self {
+            params,
+            enabled,
+            events,
+            chunks,
+            committed: 0,
+            overflowed: false,
+            cut: None,
+            ticks: 0,
+            digest: 0,
+        }
+    }
+
+    fn recording(&self) -> bool {
+        self.enabled && self.cut.is_none()
+    }
+
+    /// A path chunk as it was accepted (kept until its path completes or restarts).
+    pub fn chunk(&mut self, c: &PathChunk) {
+        if !self.recording() {
+            return;
+        }
+        if c.index == 0 {
+            self.chunks.truncate(self.committed);
+            self.overflowed = false;
+        }
+        if self.chunks.len() < self.chunks.capacity() {
+            self.chunks.push(*c);
+        } else {
+            self.overflowed = true;
+        }
+    }
+
+    /// What took effect at a tick boundary, with the rules now in force and the digest of
+    /// every output before this tick.
+    pub fn took(&mut self, took: &Took, rules: &RuleSet, digest: &Fnv64) {
+        if !self.recording() || (took.rules.is_none() && took.path.is_none()) {
+            return;
+        }
+        let needed = usize::from(took.rules.is_some()) + usize::from(took.path.is_some());
+        if self.events.len() + needed > self.events.capacity()
+            || (took.path.is_some() && self.overflowed)
+        {
+            self.cut = Some((took.tick, digest.finish()));
+            return;
+        }
+        if let Some(sequence) = took.rules {
+            self.events.push(Event::Rules {
+                tick: took.tick,
+                sequence,
+                rules: rules.clone(),
+            });
+        }
+        if let Some(id) = took.path {
+            self.events.push(Event::Path {
+                tick: took.tick,
+                id,
+                chunks: self.committed..self.chunks.len(),
+            });
+            self.committed = self.chunks.len();
+        }
+    }
+
+    /// The run's end: its core ticks and the digest of every output.
+    pub fn finish(&mut self, ticks: u64, digest: u64) {
+        (self.ticks, self.digest) = self.cut.unwrap_or((ticks, digest));
+    }
+
+    /// True when the buffers filled and the record stops early.
+    pub fn cut_short(&self) -> bool {
+        self.cut.is_some()
+    }
+
+    /// The record as written to a file.
+    pub fn to_file(&self) -> RecordFile {
+        let events = self
+            .events
+            .iter()
+            .map(|e| match e {
+                Event::Rules {
+                    tick,
+                    sequence,
+                    rules,
+                } => Applied::Rules(RulesApplied {
+                    tick: *tick,
+                    sequence: *sequence,
+                    rules: rules.rules().to_vec(),
+                }),
+                Event::Path { tick, id, chunks } => Applied::Path(PathApplied {
+                    tick: *tick,
+                    id: *id,
+                    waypoints: waypoints(self.chunks.get(chunks.clone()).unwrap_or_default()),
+                }),
+            })
+            .collect();
+        RecordFile {
+            format: FORMAT,
+            params: Some(self.params),
+            ticks: self.ticks,
+            digest: format!("{:#018x}", self.digest),
+            cut_short: self.cut.is_some(),
+            events,
+        }
+    }
+}
+
+/// The waypoints of `chunks` as they came off the wire (codes checked, numbers not).
+fn waypoints(chunks: &[PathChunk]) -> Vec<Waypoint> {
+    chunks
+        .iter()
+        .flat_map(|c| {
+            let n = (c.count as usize).min(c.waypoints.len());
+            (0..n).filter_map(move |k| c.waypoints.get(k).and_then(|w| w.waypoint(k).ok()))
+        })
+        .collect()
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct RulesApplied {
+    pub tick: u64,
+    pub sequence: u64,
+    pub rules: Vec<Rule>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PathApplied {
+    pub tick: u64,
+    pub id: u64,
+    /// As received: quaternions not yet renormalised (the path does that, here as live).
+    pub waypoints: Vec<Waypoint>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Applied {
+    Rules(RulesApplied),
+    Path(PathApplied),
+}
+
+impl Applied {
+    fn tick(&self) -> u64 {
+        match self {
+            Applied::Rules(r) => r.tick,
+            Applied::Path(p) => p.tick,
+        }
+    }
+}
+
+/// One controller run, replayable: the record file's contents.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+pub struct RecordFile {
+    pub format: u32,
+    pub params: Option<ControlParams>,
+    pub ticks: u64,
+    pub digest: String,
+    /// The live run went on past `ticks`, but the record's buffers were full.
+    #[serde(default)]
+    pub cut_short: bool,
+    /// In the order applied (rules before a path at the same tick, as the loop does).
+    pub events: Vec<Applied>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    File(#[from] FileError),
+    #[error("{}: not a controller record: {what}", file.display())]
+    Format {
+        file: std::path::PathBuf,
+        what: String,
+    },
+    #[error("record event {index}: {what}")]
+    Event { index: usize, what: String },
+}
+
+impl RecordFile {
+    pub fn write(&self, file: &Path) -> Result<(), FileError> {
+        let text = serde_json::to_string(self).unwrap_or_default();
+        output::write_to(file, |w| w.write_all(text.as_bytes()))
+    }
+
+    pub fn read(file: &Path) -> Result<Self, ReplayError> {
+        let r: RecordFile = read_json(file)?;
+        if r.format != FORMAT {
+            return Err(ReplayError::Format {
+                file: file.to_path_buf(),
+                what: format!("format {}, expected {FORMAT}", r.format),
+            });
+        }
+        Ok(r)
+    }
+
+    /// The recorded robot's parameters (the defaults for a record that carries none).
+    pub fn params(&self) -> ControlParams {
+        self.params.unwrap_or_default()
+    }
+
+    /// Runs the record's arrivals through [`Running::apply`] and the core; `visit` sees every
+    /// output. Returns the digest of the outputs.
+    pub fn replay(&self, mut visit: impl FnMut(&Output)) -> Result<u64, ReplayError> {
+        let bad = |index: usize, what: String| ReplayError::Event { index, what };
+        let mut running = Running::new(self.params()).map_err(|e| bad(0, e.to_string()))?;
+        let mut spare: Box<HostPath> = Box::default();
+        let mut digest = Fnv64::new();
+        let mut events = self.events.iter().enumerate().peekable();
+        for tick in 0..self.ticks {
+            let (mut first, mut rules, mut path) = (None, None, None);
+            while let Some((index, e)) = events.next_if(|(_, e)| e.tick() == tick) {
+                first.get_or_insert(index);
+                match e {
+                    Applied::Rules(r) => rules = Some((index, r)),
+                    Applied::Path(p) => path = Some((index, p)),
+                }
+            }
+            if let Some(first) = first {
+                let rules = match rules {
+                    Some((index, r)) => Some((
+                        r.sequence,
+                        RuleSet::new(&r.rules).map_err(|e| bad(index, e.to_string()))?,
+                    )),
+                    None => None,
+                };
+                let path = match path {
+                    Some((index, p)) => {
+                        spare.clear();
+                        for w in &p.waypoints {
+                            spare.push(*w).map_err(|e| bad(index, e.to_string()))?;
+                        }
+                        Some((p.id, &mut spare))
+                    }
+                    None => None,
+                };
+                running
+                    .apply(Arrivals { rules, path })
+                    .map_err(|e| bad(first, e.to_string()))?;
+            }
+            if let Some(o) = running.step() {
+                digest.write_output(&o);
+                visit(&o);
+            }
+        }
+        Ok(digest.finish())
+    }
+}
