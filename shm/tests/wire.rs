@@ -82,9 +82,13 @@ fn bad_rule_messages_are_rejected_with_their_reason() {
         Err(WireError::Count { count: 9, .. })
     ));
     let mut m = good;
-    m.format = 2;
-    assert_eq!(m.rule_set().err(), Some(WireError::Format { got: 2 }));
-    assert!(m.rule_set().unwrap_err().to_string().contains("format 2"));
+    m.format = FORMAT + 1;
+    assert_eq!(
+        m.rule_set().err(),
+        Some(WireError::Format { got: FORMAT + 1 })
+    );
+    let other = format!("format {}", FORMAT + 1);
+    assert!(m.rule_set().unwrap_err().to_string().contains(&other));
 }
 
 #[test]

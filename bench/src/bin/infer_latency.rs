@@ -44,12 +44,12 @@ fn main() -> anyhow::Result<()> {
     };
     report(
         "whole",
-        time(runs, || Ok(model.infer(&features, cloud).map(drop)?))?,
+        time(runs, || Ok(model.infer(features, cloud).map(drop)?))?,
     );
     report(
         "demonstration",
         time(runs, || {
-            Ok(model.infer_embedded(&features, &embedding).map(drop)?)
+            Ok(model.infer_embedded(features, &embedding).map(drop)?)
         })?,
     );
     report("cad", time(runs, || Ok(model.embed(cloud).map(drop)?))?);

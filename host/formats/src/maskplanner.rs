@@ -7,12 +7,11 @@
 //! the cyclic permutation taking z to x: tool +Z = R·[1,0,0] (spray), tool +X = R·[0,1,0],
 //! tool +Y = R·[0,0,1].
 
-use crate::text::{quoted, Lines};
+use crate::text::quoted;
 use crate::trajectory_csv::finite_columns;
 use crate::{FileError, PlannedWaypoint};
 use knack_core::{Quat, Vec3};
 use nalgebra::{Matrix3, Rotation3, Vector3};
-use std::io::BufReader;
 use std::path::Path;
 
 const COLUMNS: [&str; 7] = ["X", "Y", "Z", "A", "B", "C", "strokeId"];
@@ -31,11 +30,10 @@ const MAX_COORDINATE_M: f64 = 1000.0;
 /// Reads a MaskPlanner trajectory as planned waypoints (metres, unsegmented). A first line
 /// `X;Y;Z;A;B;C;strokeId`, as PaintNet's own writer puts there, is skipped.
 pub fn read_maskplanner(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
-    let f = crate::open_regular(file)?;
-    let mut lines = Lines::new(BufReader::new(f));
+    let text = crate::text::read_regular(file)?;
     let p = Matrix3::new(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0);
     let mut out = Vec::new();
-    while let Some((line, row)) = lines.next_line().map_err(|e| FileError::io(file, e))? {
+    for (line, row) in crate::text::lines_of(&text) {
         let invalid = |what: String| FileError::invalid(file, line, what);
         if row.trim_ascii().is_empty() || (line == 1 && is_header(row)) {
             continue;

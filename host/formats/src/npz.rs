@@ -118,14 +118,14 @@ impl NpzStream {
     /// Appends whole rows to array `id` (`values.len()` a multiple of its row size).
     pub fn push<T: Element>(&mut self, id: ArrayId, values: &[T]) -> io::Result<()> {
         let c = self.column(id)?;
-        if c.descr != T::DESCR || values.len() % c.per_row.max(1) != 0 {
+        if c.descr != T::DESCR || !values.len().is_multiple_of(c.per_row.max(1)) {
             return Err(io::Error::other(format!(
                 "array {}: {} elements of the wrong type or not whole rows",
                 c.name,
                 values.len()
             )));
         }
-        let mut bytes = Vec::with_capacity(values.len() * std::mem::size_of::<T>());
+        let mut bytes = Vec::with_capacity(std::mem::size_of_val(values));
         values.iter().for_each(|v| v.put(&mut bytes));
         c.writer.write_all(&bytes)?;
         c.elements += values.len();

@@ -172,20 +172,20 @@ impl Staged {
         }
     }
 
-    /// Makes what was written visible: flushed, synced and renamed into place.
+    /// Makes what was written visible: flushed and renamed into place. (Not synced to the
+    /// disk first: the rename keeps readers from a partial file, and a sync per output would
+    /// cost more than writing it.)
     pub fn commit(mut self) -> Result<(), FileError> {
         let result = match &mut self.sink {
             Sink::Stdout(w) => w.flush(),
             Sink::Discard => Ok(()),
             Sink::File { tmp, writer } => match writer.take() {
-                Some(w) => w
-                    .into_inner()
-                    .map_err(|e| e.into_error())
-                    .and_then(|f| f.sync_all())
-                    .and_then(|()| match &self.destination {
+                Some(w) => w.into_inner().map_err(|e| e.into_error()).and_then(|_| {
+                    match &self.destination {
                         Destination::File(target) => std::fs::rename(&*tmp, target),
                         _ => Ok(()),
-                    }),
+                    }
+                }),
                 None => Ok(()),
             },
         };

@@ -1,11 +1,11 @@
 //! Path CSV: `x,y,z,qw,qx,qy,qz,stroke[,segment]`, metres, quaternion w-first, one row per
 //! waypoint, strokes in order. A missing `segment` column means "segment it for me".
 
-use crate::text::{self, fields, parse_f32, push_f32, push_u64, quoted, Lines};
+use crate::text::{self, fields, push_u64, quoted, Cells, Columns};
 use crate::FileError;
 use knack_core::{Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
-use std::io::{BufReader, Write};
+use std::io::Write;
 use std::path::Path;
 
 /// The path CSV's columns before the optional `segment`.
@@ -34,10 +34,9 @@ impl PlannedWaypoint {
 
 /// Reads a path CSV. A missing `segment` column gives `None` classes.
 pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
-    let f = crate::open_regular(file)?;
-    let mut lines = Lines::new(BufReader::with_capacity(1 << 16, f));
-    let io = |e| FileError::io(file, e);
-    let header = lines.next_line().map_err(io)?.map_or(&[][..], |(_, l)| l);
+    let text = text::read_regular(file)?;
+    let mut lines = text::lines_of(&text);
+    let header = lines.next().map_or(&[][..], |(_, l)| l);
     let names: Vec<&[u8]> = fields(header, b',').collect();
     let has_segment = match names.as_slice() {
         [rest @ .., b"segment"] if same_names(rest) => true,
@@ -59,8 +58,9 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
         }
     };
     let width = PATH_COLUMNS.len() + usize::from(has_segment);
-    let mut out = Vec::new();
-    while let Some((number, line)) = lines.next_line().map_err(io)? {
+    // About 40 bytes a row: one allocation for most files.
+    let mut out = Vec::with_capacity(text.len() / 32);
+    for (number, line) in lines {
         if line.trim_ascii().is_empty() {
             continue;
         }
@@ -84,70 +84,77 @@ fn same_names(names: &[&[u8]]) -> bool {
 
 /// One row: the fields checked in column order, the first bad one named.
 fn row(line: &[u8], width: usize, has_segment: bool) -> Result<PlannedWaypoint, String> {
+    let mut cells = Cells::new(line, b',');
     let mut values = [0f32; 7];
-    let mut cells = fields(line, b',');
-    let mut count = 0;
-    let mut stroke = 0u16;
-    let mut segment = None;
-    for (i, cell) in cells.by_ref().take(width).enumerate() {
-        count += 1;
-        match i {
-            0..=6 => values[i] = number(cell, i)?,
-            7 => {
-                stroke = std::str::from_utf8(cell)
-                    .ok()
-                    .and_then(|s| s.parse().ok())
-                    .ok_or_else(|| {
-                        format!(
-                            "column 8 (stroke): expected an integer 0..=65535, found {}",
-                            quoted(cell)
-                        )
-                    })?
+    let mut found = 0;
+    for (i, v) in values.iter_mut().enumerate() {
+        match cells.f32() {
+            Some(Ok(x)) if x.is_finite() => *v = x,
+            Some(Ok(_)) => {
+                return Err(format!(
+                    "column {} ({}): {} is not finite",
+                    i + 1,
+                    PATH_COLUMNS[i],
+                    // The field's own text, for the message.
+                    String::from_utf8_lossy(fields(line, b',').nth(i).unwrap_or_default())
+                ));
             }
-            _ => segment = Some(parse_segment(cell)?),
+            Some(Err(cell)) => {
+                return Err(format!(
+                    "column {} ({}): expected a number, found {}",
+                    i + 1,
+                    PATH_COLUMNS[i],
+                    quoted(cell)
+                ))
+            }
+            None => break,
         }
+        found += 1;
     }
-    let extra = cells.count();
-    if count != width || extra > 0 {
+    let stroke = cells.field();
+    let segment = if has_segment { cells.field() } else { None };
+    let seen = found + usize::from(stroke.is_some()) + usize::from(segment.is_some());
+    let extra = cells.remaining();
+    if seen != width || extra > 0 {
         return Err(format!(
             "expected {width} fields ({}{}), found {}",
             PATH_COLUMNS.join(","),
             if has_segment { ",segment" } else { "" },
-            count + extra
+            seen + extra
         ));
     }
+    let cell = stroke.unwrap_or_default();
+    let stroke = stroke_id(cell).ok_or_else(|| {
+        format!(
+            "column 8 (stroke): expected an integer 0..=65535, found {}",
+            quoted(cell)
+        )
+    })?;
+    let segment = segment.map(parse_segment).transpose()?;
     let [x, y, z, qw, qx, qy, qz] = values;
     let q = Quaternion::new(qw, qx, qy, qz);
-    if (q.norm() - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-        return Err(format!(
-            "columns 4-7: quaternion norm {} is not 1",
-            q.norm()
-        ));
+    let norm = q.norm();
+    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+        return Err(format!("columns 4-7: quaternion norm {norm} is not 1"));
     }
     Ok(PlannedWaypoint {
         position: Vec3::new(x, y, z),
-        orientation: Quat::new_normalize(q),
+        orientation: Quat::new_unchecked(q / norm),
         stroke,
         segment,
     })
 }
 
-fn number(cell: &[u8], i: usize) -> Result<f32, String> {
-    match parse_f32(cell) {
-        Some(v) if v.is_finite() => Ok(v),
-        Some(_) => Err(format!(
-            "column {} ({}): {} is not finite",
-            i + 1,
-            PATH_COLUMNS[i],
-            String::from_utf8_lossy(cell)
-        )),
-        None => Err(format!(
-            "column {} ({}): expected a number, found {}",
-            i + 1,
-            PATH_COLUMNS[i],
-            quoted(cell)
-        )),
+/// A stroke id: an integer 0..=65535 (leading `+` and zeros allowed, as `str::parse` allows).
+fn stroke_id(cell: &[u8]) -> Option<u16> {
+    let digits = cell.strip_prefix(b"+").unwrap_or(cell);
+    if digits.is_empty() || digits.len() > 16 || !digits.iter().all(u8::is_ascii_digit) {
+        return None;
     }
+    let n = digits
+        .iter()
+        .fold(0u64, |n, &c| n * 10 + u64::from(c - b'0'));
+    u16::try_from(n).ok()
 }
 
 fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
@@ -164,10 +171,19 @@ fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
 /// Rows are formatted into a buffer and written in pieces of about this size.
 const PIECE: usize = 1 << 16;
 
-fn push_pose(row: &mut Vec<u8>, position: &Vec3, orientation: &Quat, stroke: u16) {
+fn push_pose(
+    columns: &mut Columns<7>,
+    row: &mut Vec<u8>,
+    position: &Vec3,
+    orientation: &Quat,
+    stroke: u16,
+) {
     let q = orientation.quaternion();
-    for v in [position.x, position.y, position.z, q.w, q.i, q.j, q.k] {
-        push_f32(row, v);
+    for (k, v) in [position.x, position.y, position.z, q.w, q.i, q.j, q.k]
+        .into_iter()
+        .enumerate()
+    {
+        columns.push_f32(k, row, v);
         row.push(b',');
     }
     push_u64(row, u64::from(stroke));
@@ -178,8 +194,15 @@ pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Resul
     let mut buf = Vec::with_capacity(PIECE + 256);
     buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
     buf.extend_from_slice(b",segment\n");
+    let mut columns = Columns::default();
     for p in waypoints {
-        push_pose(&mut buf, &p.position, &p.orientation, p.stroke);
+        push_pose(
+            &mut columns,
+            &mut buf,
+            &p.position,
+            &p.orientation,
+            p.stroke,
+        );
         buf.push(b',');
         buf.extend_from_slice(p.segment.name().as_bytes());
         buf.push(b'\n');
@@ -196,8 +219,15 @@ pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::i
     let mut buf = Vec::with_capacity(PIECE + 256);
     buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
     buf.push(b'\n');
+    let mut columns = Columns::default();
     for p in waypoints {
-        push_pose(&mut buf, &p.position, &p.orientation, p.stroke);
+        push_pose(
+            &mut columns,
+            &mut buf,
+            &p.position,
+            &p.orientation,
+            p.stroke,
+        );
         buf.push(b'\n');
         if buf.len() >= PIECE {
             w.write_all(&buf)?;

@@ -1,46 +1,40 @@
-//! Text rows at speed: lines read into one reused buffer, fields split without allocating,
+//! Text rows at speed: a file read whole, lines and fields split without allocating,
 //! numbers parsed by `fast-float2` and written by `zmij` (shortest text that reads back to the
 //! same bits, so a file written and read again holds the same numbers).
-
-use std::io::{self, BufRead};
 
 /// Longest piece of offending text an error message quotes, in characters.
 pub const QUOTE_LIMIT: usize = 80;
 
-/// The lines of a text file: `\n` or `\r\n` ends a line, a UTF-8 byte-order mark before the
-/// first line is skipped, and [`Lines::number`] counts from 1.
-pub struct Lines<R> {
-    reader: R,
-    buf: Vec<u8>,
-    number: u64,
+/// The lines of a text held in memory, numbered from 1: `\n` or `\r\n` ends a line, and a
+/// UTF-8 byte-order mark before the first line is skipped.
+pub fn lines_of(text: &[u8]) -> impl Iterator<Item = (u64, &[u8])> {
+    let mut rest = text;
+    let mut number = 0;
+    std::iter::from_fn(move || {
+        if rest.is_empty() {
+            return None;
+        }
+        let (line, tail) = match memchr::memchr(b'\n', rest) {
+            Some(at) => rest.split_at(at + 1),
+            None => (rest, &rest[rest.len()..]),
+        };
+        rest = tail;
+        number += 1;
+        let line = match number {
+            1 => line.strip_prefix(b"\xef\xbb\xbf").unwrap_or(line),
+            _ => line,
+        };
+        let line = line.strip_suffix(b"\n").unwrap_or(line);
+        Some((number, line.strip_suffix(b"\r").unwrap_or(line)))
+    })
 }
 
-impl<R: BufRead> Lines<R> {
-    pub fn new(reader: R) -> Self {
-        Self {
-            reader,
-            buf: Vec::with_capacity(256),
-            number: 0,
-        }
-    }
-
-    /// The next line's number (1-based) and text without its ending, or `None` at the end.
-    pub fn next_line(&mut self) -> io::Result<Option<(u64, &[u8])>> {
-        self.buf.clear();
-        if self.reader.read_until(b'\n', &mut self.buf)? == 0 {
-            return Ok(None);
-        }
-        self.number += 1;
-        let mut line = self.buf.as_slice();
-        if self.number == 1 {
-            line = line.strip_prefix(b"\xef\xbb\xbf").unwrap_or(line);
-        }
-        let line = line.strip_suffix(b"\n").unwrap_or(line);
-        Ok(Some((
-            self.number,
-            line.strip_suffix(b"\r").unwrap_or(line),
-        )))
-    }
+/// A whole regular file in memory (see [`crate::open_regular`]).
+pub fn read_regular(file: &std::path::Path) -> Result<Vec<u8>, crate::FileError> {
+    let mut f = crate::open_regular(file)?;
+    let mut text = Vec::new();
+    std::io::Read::read_to_end(&mut f, &mut text).map_err(|e| crate::FileError::io(file, e))?;
+    Ok(text)
 }
 
 /// The fields of one row, split at `delimiter`, each trimmed of spaces and tabs and of one pair
@@ -63,7 +57,8 @@ impl<'a> Iterator for Fields<'a> {
 
     fn next(&mut self) -> Option<&'a [u8]> {
         let rest = self.rest?;
-        let (field, rest) = match memchr::memchr(self.delimiter, rest) {
+        // Fields are short: a plain scan beats a vectorised search's set-up.
+        let (field, rest) = match rest.iter().position(|&c| c == self.delimiter) {
             Some(at) => (&rest[..at], Some(&rest[at + 1..])),
             None => (rest, None),
         };
@@ -81,13 +76,180 @@ fn trim(field: &[u8]) -> &[u8] {
 }
 
 /// `text` as a number, if it is one (`nan` and `inf` are numbers here; check finiteness).
+/// Correctly rounded, as `str::parse` rounds.
 pub fn parse_f32(text: &[u8]) -> Option<f32> {
-    fast_float2::parse(text).ok()
+    match exact_decimal(text) {
+        // Rounding to f64 first gives the f32 that direct rounding gives, except when the f64
+        // lands exactly halfway between two f32s: the decimal may lie on either side of it.
+        Some(d) if d.to_bits() & F32_TAIL_MASK != F32_HALFWAY => Some(d as f32),
+        _ => fast_float2::parse(text).ok(),
+    }
 }
 
 /// `text` as a number, if it is one (`nan` and `inf` are numbers here; check finiteness).
+/// Correctly rounded, as `str::parse` rounds.
 pub fn parse_f64(text: &[u8]) -> Option<f64> {
-    fast_float2::parse(text).ok()
+    exact_decimal(text).or_else(|| fast_float2::parse(text).ok())
+}
+
+/// The 29 mantissa bits an f64 has beyond an f32's, and their pattern exactly halfway
+/// between two f32s.
+const F32_TAIL_MASK: u64 = (1 << 29) - 1;
+const F32_HALFWAY: u64 = 1 << 28;
+
+const POWERS_OF_TEN: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+    1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+];
+
+/// Clinger's fast path: a plain decimal (`-12.345`, `1e-7`) whose digits fit 2⁵³ and whose
+/// power of ten is at most 22 is one correctly rounded f64 product or quotient of two exact
+/// numbers. Anything else is left to `fast-float2` (`None`).
+fn exact_decimal(text: &[u8]) -> Option<f64> {
+    match decimal_prefix(text) {
+        Some((value, used)) if used == text.len() => Some(value),
+        _ => None,
+    }
+}
+
+/// The plain decimal at the start of `text` by Clinger's fast path, and the bytes it takes: the
+/// scan stops at the first byte that is not part of the number. `None` when there is no digit
+/// or the number is beyond the fast path.
+fn decimal_prefix(text: &[u8]) -> Option<(f64, usize)> {
+    let (negative, mut i) = match text.first() {
+        Some(b'-') => (true, 1),
+        Some(b'+') => (false, 1),
+        _ => (false, 0),
+    };
+    let (mut mantissa, mut digits, mut exponent) = (0u64, 0u32, 0i32);
+    let mut point = None;
+    while let Some(&c) = text.get(i) {
+        let d = c.wrapping_sub(b'0');
+        if d < 10 {
+            // 19 digits always fit a u64; longer numbers take the exact path.
+            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+            digits += 1;
+        } else if c == b'.' && point.is_none() {
+            point = Some(digits);
+        } else {
+            break;
+        }
+        i += 1;
+    }
+    if digits == 0 || digits > 19 {
+        return None;
+    }
+    if let Some(p) = point {
+        exponent = p as i32 - digits as i32;
+    }
+    if let Some(b'e' | b'E') = text.get(i) {
+        let mut j = i + 1;
+        let sign = match text.get(j) {
+            Some(b'-') => (j += 1, -1).1,
+            Some(b'+') => (j += 1, 1).1,
+            _ => 1,
+        };
+        let start = j;
+        let mut e = 0i32;
+        while let Some(d) = text
+            .get(j)
+            .map(|c| c.wrapping_sub(b'0'))
+            .filter(|d| *d < 10)
+        {
+            e = e * 10 + i32::from(d);
+            j += 1;
+            if j - start > 3 {
+                return None;
+            }
+        }
+        if j == start {
+            return None;
+        }
+        exponent += sign * e;
+        i = j;
+    }
+    if mantissa > 1 << 53 {
+        return None;
+    }
+    let power = *POWERS_OF_TEN.get(exponent.unsigned_abs() as usize)?;
+    let value = if exponent >= 0 {
+        mantissa as f64 * power
+    } else {
+        mantissa as f64 / power
+    };
+    Some((if negative { -value } else { value }, i))
+}
+
+/// The cells of a row, read field by field from the left. Numbers in plain decimal are parsed as the scan
+/// passes them; any other field (quoted, padded, `nan`, long) is split out, trimmed and parsed
+/// on its own, so the two ways agree.
+pub struct Cells<'a> {
+    line: &'a [u8],
+    pos: Option<usize>,
+    delimiter: u8,
+}
+
+impl<'a> Cells<'a> {
+    pub fn new(line: &'a [u8], delimiter: u8) -> Self {
+        Self {
+            line,
+            pos: Some(0),
+            delimiter,
+        }
+    }
+
+    /// The next field, trimmed as [`fields`] trims it; `None` past the last.
+    pub fn field(&mut self) -> Option<&'a [u8]> {
+        let start = self.pos?;
+        let rest = self.line.get(start..)?;
+        let (field, next) = match rest.iter().position(|&c| c == self.delimiter) {
+            Some(at) => (&rest[..at], Some(start + at + 1)),
+            None => (rest, None),
+        };
+        self.pos = next;
+        Some(trim(field))
+    }
+
+    /// Steps past a plain decimal that ends at a delimiter or the line's end.
+    fn decimal(&mut self) -> Option<f64> {
+        let start = self.pos?;
+        let (value, used) = decimal_prefix(self.line.get(start..)?)?;
+        let end = start + used;
+        match self.line.get(end) {
+            None => self.pos = None,
+            Some(&c) if c == self.delimiter => self.pos = Some(end + 1),
+            Some(_) => return None,
+        }
+        Some(value)
+    }
+
+    /// The next field as an f32 (correctly rounded), or its text when it is not a number;
+    /// `None` past the last field.
+    pub fn f32(&mut self) -> Option<Result<f32, &'a [u8]>> {
+        let before = self.pos;
+        match self.decimal() {
+            Some(d) if d.to_bits() & F32_TAIL_MASK != F32_HALFWAY => return Some(Ok(d as f32)),
+            _ => self.pos = before,
+        }
+        let cell = self.field()?;
+        Some(parse_f32(cell).ok_or(cell))
+    }
+
+    /// The next field as an f64, or its text when it is not a number; `None` past the last.
+    pub fn f64(&mut self) -> Option<Result<f64, &'a [u8]>> {
+        let before = self.pos;
+        if let Some(d) = self.decimal() {
+            return Some(Ok(d));
+        }
+        self.pos = before;
+        let cell = self.field()?;
+        Some(parse_f64(cell).ok_or(cell))
+    }
+
+    /// The fields not read yet.
+    pub fn remaining(mut self) -> usize {
+        std::iter::from_fn(|| self.field()).count()
+    }
 }
 
 /// `text` in double quotes for an error message, cut to [`QUOTE_LIMIT`] characters.
@@ -101,16 +263,95 @@ pub fn quoted(text: &[u8]) -> String {
 
 /// Appends the shortest decimal text that reads back as `x` ("1", "0.25", "1e-7").
 pub fn push_f32(out: &mut Vec<u8>, x: f32) {
-    push_shortest(out, zmij::Buffer::new().format(x));
+    let (text, len) = f32_text(x);
+    out.extend_from_slice(&text[..len]);
+}
+
+/// The shortest decimal text that reads back as `x`, in a small array, and its length.
+fn f32_text(x: f32) -> ([u8; 24], usize) {
+    let mut text = [0u8; 24];
+    // Whole numbers (a quaternion's 0 and 1, most often) need no float formatting.
+    let digits = if x.abs() < 1e7 && x == (x as i32) as f32 && x.to_bits() != (-0.0f32).to_bits() {
+        let mut b = itoa::Buffer::new();
+        let t = b.format(x as i32).as_bytes();
+        text[..t.len()].copy_from_slice(t);
+        t.len()
+    } else {
+        let mut b = zmij::Buffer::new();
+        let t = b.format(x);
+        let t = t.strip_suffix(".0").unwrap_or(t).as_bytes();
+        let n = t.len().min(text.len());
+        text[..n].copy_from_slice(&t[..n]);
+        n
+    };
+    (text, digits)
 }
 
 /// Appends the shortest decimal text that reads back as `x`.
 pub fn push_f64(out: &mut Vec<u8>, x: f64) {
-    push_shortest(out, zmij::Buffer::new().format(x));
+    if x.abs() < 1e15 && x == (x as i64) as f64 && x.to_bits() != (-0.0f64).to_bits() {
+        out.extend_from_slice(itoa::Buffer::new().format(x as i64).as_bytes());
+    } else {
+        push_shortest(out, zmij::Buffer::new().format(x));
+    }
 }
 
 fn push_shortest(out: &mut Vec<u8>, text: &str) {
     out.extend_from_slice(text.strip_suffix(".0").unwrap_or(text).as_bytes());
+}
+
+/// Formats numbers column by column, reusing a column's text while its value repeats (a path's
+/// height, the tool's orientation along a straight): the same bytes as [`push_f32`].
+pub struct Columns<const N: usize> {
+    last: [(u32, [u8; 24], usize); N],
+}
+
+impl<const N: usize> Default for Columns<N> {
+    fn default() -> Self {
+        // No f32 has these bits as a column's first value: NaNs are not written this way.
+        Self {
+            last: [(u32::MAX, [0; 24], 0); N],
+        }
+    }
+}
+
+impl<const N: usize> Columns<N> {
+    /// Appends `x` as column `k` would: [`push_f32`]'s text.
+    pub fn push_f32(&mut self, k: usize, out: &mut Vec<u8>, x: f32) {
+        let Some((bits, text, len)) = self.last.get_mut(k) else {
+            return push_f32(out, x);
+        };
+        if *bits != x.to_bits() {
+            (*text, *len) = f32_text(x);
+            *bits = x.to_bits();
+        }
+        out.extend_from_slice(&text[..*len]);
+    }
+}
+
+/// Appends `tick / rate_hz` seconds as [`push_f64`] would. When the rate divides a power of ten
+/// (1 kHz, 500 Hz, 10 kHz ...), the quotient is a short exact decimal, which is also the
+/// shortest text of the nearest f64: it is written from integers.
+pub fn push_seconds(out: &mut Vec<u8>, tick: u64, rate_hz: u32) {
+    let exact = (0..=9u32).find_map(|k| {
+        let unit = 10u64.pow(k);
+        (rate_hz > 0 && unit % u64::from(rate_hz) == 0).then_some((k, unit))
+    });
+    let scaled = exact.and_then(|(k, unit)| {
+        let n = tick.checked_mul(unit / u64::from(rate_hz))?;
+        // Exact decimals of up to 15 digits are their nearest f64's shortest text.
+        (n < 1_000_000_000_000_000).then_some((k, unit, n))
+    });
+    let Some((k, unit, n)) = scaled else {
+        return push_f64(out, tick as f64 / f64::from(rate_hz));
+    };
+    push_u64(out, n / unit);
+    let fraction = n % unit;
+    if fraction != 0 {
+        let digits = format!("{fraction:0width$}", width = k as usize);
+        out.push(b'.');
+        out.extend_from_slice(digits.trim_end_matches('0').as_bytes());
+    }
 }
 
 /// Appends `n` in decimal.
@@ -147,14 +388,107 @@ mod tests {
     }
 
     #[test]
+    fn parsing_rounds_as_the_standard_library_does() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state
+        };
+        let mut texts: Vec<String> = [
+            "0",
+            "-0",
+            "1",
+            "0.5",
+            "1e-7",
+            "1E+21",
+            "-12.345",
+            ".5",
+            "5.",
+            "+3",
+            "1e-45",
+            "3.4028235e38",
+            "123456789012345678901",
+            "0.1000000000000000055511151231257827",
+        ]
+        .map(String::from)
+        .to_vec();
+        for _ in 0..200_000 {
+            let r = next();
+            texts.push(match r % 4 {
+                0 => format!("{}.{:09}", r % 100, (r >> 20) % 1_000_000_000),
+                1 => format!("{}e{}", (r >> 8) % 100_000_000, (r % 60) as i64 - 30),
+                2 => format!("-{}.{:05}", (r >> 9) % 1000, (r >> 30) % 100_000),
+                _ => f32::from_bits((r >> 32) as u32).to_string(),
+            });
+        }
+        for t in &texts {
+            let (a, b) = (t.parse::<f32>().ok(), parse_f32(t.as_bytes()));
+            assert_eq!(a.map(f32::to_bits), b.map(f32::to_bits), "f32 {t}");
+            let (a, b) = (t.parse::<f64>().ok(), parse_f64(t.as_bytes()));
+            assert_eq!(a.map(f64::to_bits), b.map(f64::to_bits), "f64 {t}");
+        }
+        for bad in ["", "-", ".", "e5", "1e", "1.2.3", "1,2", "x", "1e+"] {
+            assert_eq!(parse_f64(bad.as_bytes()), None, "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn columns_and_seconds_write_what_the_plain_writers_write() {
+        let mut cols = Columns::<2>::default();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for i in 0..10_000u32 {
+            let x = if i % 7 < 4 { 0.15 } else { i as f32 * 1.37e-3 };
+            let y = f32::from_bits(i.wrapping_mul(2_654_435_761) & 0x7f7f_ffff);
+            cols.push_f32(0, &mut a, x);
+            cols.push_f32(1, &mut a, y);
+            push_f32(&mut b, x);
+            push_f32(&mut b, y);
+        }
+        assert_eq!(a, b);
+        for rate in [1000u32, 500, 250, 3, 7, 1, 100_000, 333] {
+            for tick in [0u64, 1, 2, 999, 1000, 1001, 123_456_789, 86_400_000] {
+                let (mut fast, mut plain) = (Vec::new(), Vec::new());
+                push_seconds(&mut fast, tick, rate);
+                push_f64(&mut plain, tick as f64 / f64::from(rate));
+                assert_eq!(
+                    String::from_utf8_lossy(&fast),
+                    String::from_utf8_lossy(&plain),
+                    "tick {tick} at {rate} Hz"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_row_reads_as_its_fields_parse() {
+        let line = b"1.5, 2 ,\"3e2\",-0,nan,1e400,0.1000000000000000055511151231257827,x,,7";
+        let mut row = Cells::new(line, b',');
+        let mut by_field = fields(line, b',');
+        while let Some(got) = row.f64() {
+            let cell = by_field.next().unwrap();
+            match got {
+                Ok(v) => assert_eq!(Some(v.to_bits()), parse_f64(cell).map(f64::to_bits)),
+                Err(text) => assert_eq!(text, cell),
+            }
+        }
+        assert!(by_field.next().is_none());
+        let mut row = Cells::new(b"0.25,abc,3", b',');
+        assert_eq!(row.f32(), Some(Ok(0.25)));
+        assert_eq!(row.f32(), Some(Err(&b"abc"[..])));
+        assert_eq!(row.remaining(), 1);
+    }
+
+    #[test]
     fn fields_are_trimmed_and_unquoted_and_lines_lose_their_endings() {
         let got: Vec<&[u8]> = fields(b" 1, \"x\" ,,2 ", b',').collect();
         assert_eq!(got, [&b"1"[..], b"x", b"", b"2"]);
-        let mut lines = Lines::new(&b"\xef\xbb\xbfa,b\r\n1,2\n3,4"[..]);
-        assert_eq!(lines.next_line().unwrap(), Some((1, &b"a,b"[..])));
-        assert_eq!(lines.next_line().unwrap(), Some((2, &b"1,2"[..])));
-        assert_eq!(lines.next_line().unwrap(), Some((3, &b"3,4"[..])));
-        assert_eq!(lines.next_line().unwrap(), None);
+        let mut lines = lines_of(b"\xef\xbb\xbfa,b\r\n1,2\n3,4");
+        assert_eq!(lines.next(), Some((1, &b"a,b"[..])));
+        assert_eq!(lines.next(), Some((2, &b"1,2"[..])));
+        assert_eq!(lines.next(), Some((3, &b"3,4"[..])));
+        assert_eq!(lines.next(), None);
     }
 
     #[test]

@@ -5,11 +5,11 @@
 //! A demonstration is read from any CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
-use crate::text::{fields, parse_f64, push_f32, push_f64, push_u64, quoted, Lines};
+use crate::text::{fields, push_seconds, push_u64, quoted, Cells, Columns};
 use crate::FileError;
 use knack_core::{Output, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
-use std::io::{BufReader, Write};
+use std::io::Write;
 use std::path::Path;
 
 /// The trajectory CSV's header.
@@ -30,10 +30,9 @@ pub struct Sample {
 
 /// Reads a demonstration: at least 3 samples, time increasing, unit quaternions.
 pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
-    let f = crate::open_regular(file)?;
-    let mut lines = Lines::new(BufReader::with_capacity(1 << 16, f));
-    let io = |e| FileError::io(file, e);
-    let header = lines.next_line().map_err(io)?.map_or(&[][..], |(_, l)| l);
+    let text = crate::text::read_regular(file)?;
+    let mut lines = crate::text::lines_of(&text);
+    let header = lines.next().map_or(&[][..], |(_, l)| l);
     if fields(header, b',')
         .take(DEMONSTRATION_COLUMNS.len())
         .ne(DEMONSTRATION_COLUMNS.iter().map(|c| c.as_bytes()))
@@ -44,8 +43,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             format!("header must start with {}", DEMONSTRATION_COLUMNS.join(",")),
         ));
     }
-    let mut out: Vec<Sample> = Vec::new();
-    while let Some((number, line)) = lines.next_line().map_err(io)? {
+    let mut out: Vec<Sample> = Vec::with_capacity(text.len() / 80);
+    for (number, line) in lines {
         if line.trim_ascii().is_empty() {
             continue;
         }
@@ -55,13 +54,14 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             return Err(invalid("column 1 (t): time must increase".into()));
         }
         let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
-        if (q.norm() - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+        let norm = q.norm();
+        if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
             return Err(invalid("columns 5-8: quaternion norm is not 1".into()));
         }
         out.push(Sample {
             t: v[0],
             position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
-            orientation: Quat::new_normalize(q),
+            orientation: Quat::new_unchecked(q / norm),
         });
     }
     if out.len() < 3 {
@@ -78,16 +78,21 @@ pub fn finite_columns<const N: usize>(
     names: [&str; N],
 ) -> Result<[f64; N], String> {
     let mut values = [0f64; N];
-    let mut cells = fields(line, delimiter);
+    let mut cells = Cells::new(line, delimiter);
     for (k, (slot, name)) in values.iter_mut().zip(names).enumerate() {
-        let cell = cells.next().unwrap_or_default();
-        *slot = parse_f64(cell).filter(|x| x.is_finite()).ok_or_else(|| {
+        let bad = |cell: &[u8]| {
             format!(
                 "column {} ({name}): expected a finite number, found {}",
                 k + 1,
                 quoted(cell)
             )
-        })?;
+        };
+        *slot = match cells.f64() {
+            Some(Ok(x)) if x.is_finite() => x,
+            Some(Ok(_)) => return Err(bad(fields(line, delimiter).nth(k).unwrap_or_default())),
+            Some(Err(cell)) => return Err(bad(cell)),
+            None => return Err(bad(b"")),
+        };
     }
     Ok(values)
 }
@@ -133,7 +138,8 @@ const PIECE: usize = 1 << 16;
 /// only every Nth row is kept, and the last row always is.
 pub struct TrajectoryWriter<W: Write> {
     out: W,
-    rate: f64,
+    rate_hz: u32,
+    columns: Columns<12>,
     every: u64,
     seen: u64,
     pending: Option<Row>,
@@ -146,7 +152,8 @@ impl<W: Write> TrajectoryWriter<W> {
         writeln!(out, "{TRAJECTORY_HEADER}")?;
         Ok(Self {
             out,
-            rate: f64::from(rate_hz),
+            rate_hz,
+            columns: Columns::default(),
             every: every.max(1),
             seen: 0,
             pending: None,
@@ -156,7 +163,7 @@ impl<W: Write> TrajectoryWriter<W> {
 
     /// Takes the next row.
     pub fn row(&mut self, row: &Row) -> std::io::Result<()> {
-        let keep = self.seen % self.every == 0;
+        let keep = self.seen.is_multiple_of(self.every);
         self.seen += 1;
         if keep {
             self.pending = None;
@@ -173,13 +180,12 @@ impl<W: Write> TrajectoryWriter<W> {
 
     fn push(&mut self, r: &Row) {
         let b = &mut self.buf;
-        push_f64(b, r.tick as f64 / self.rate);
-        for v in r.position.iter().chain(&r.orientation).chain(&r.velocity) {
+        push_seconds(b, r.tick, self.rate_hz);
+        let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
+        for (k, v) in values.chain([&r.speed]).enumerate() {
             b.push(b',');
-            push_f32(b, *v);
+            self.columns.push_f32(k, b, *v);
         }
-        b.push(b',');
-        push_f32(b, r.speed);
         b.push(b',');
         b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
         b.push(b',');
