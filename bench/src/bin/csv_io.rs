@@ -1,5 +1,6 @@
-//! Path and trajectory CSV throughput through knack-formats, one thread: rows written and read
-//! per second, median of rounds (run it pinned: `taskset -c 1`).
+//! Path and trajectory CSV throughput through knack-formats: rows written and read
+//! per second, median of rounds, on every core the process may use (pin it, `taskset -c 1`,
+//! for one core).
 //!
 //! `csv_io [ROWS] [ROUNDS]` (default 2,000,000 rows, 5 rounds) prints a Markdown table. The
 //! rows are a raster path as a planner writes it, and a trajectory as `knack simulate` writes
@@ -92,7 +93,8 @@ fn main() -> Result<()> {
         std::fs::metadata(&traj_file)?.len(),
     ];
     std::fs::remove_dir_all(&dir)?;
-    println!("{rows} rows, median of {rounds} rounds, one thread");
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    println!("{rows} rows, median of {rounds} rounds, {cores} core(s)");
     println!();
     println!("| file | operation | time | rows/s | MB/s |");
     println!("| --- | --- | --- | --- | --- |");

@@ -35,8 +35,8 @@ impl PlannedWaypoint {
 /// Reads a path CSV. A missing `segment` column gives `None` classes.
 pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
     let text = text::read_regular(file)?;
-    let mut lines = text::lines_of(&text);
-    let header = lines.next().map_or(&[][..], |(_, l)| l);
+    let header = text::lines_of(&text).next().map_or(&[][..], |(_, l)| l);
+    let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
     let names: Vec<&[u8]> = fields(header, b',').collect();
     let has_segment = match names.as_slice() {
         [rest @ .., b"segment"] if same_names(rest) => true,
@@ -58,16 +58,18 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
         }
     };
     let width = PATH_COLUMNS.len() + usize::from(has_segment);
-    // About 40 bytes a row: one allocation for most files.
-    let mut out = Vec::with_capacity(text.len() / 32);
-    for (number, line) in lines {
-        if line.trim_ascii().is_empty() {
-            continue;
+    let pieces = text::read_pieces(&text, start, 2, |lines| {
+        let mut rows = Vec::new();
+        for (number, line) in lines {
+            if !line.trim_ascii().is_empty() {
+                let r = row(line, width, has_segment)
+                    .map_err(|what| FileError::invalid(file, number, what))?;
+                rows.push(r);
+            }
         }
-        let row =
-            row(line, width, has_segment).map_err(|what| FileError::invalid(file, number, what))?;
-        out.push(row);
-    }
+        Ok(rows)
+    })?;
+    let out = pieces.concat();
     if out.is_empty() {
         return Err(FileError::unusable(file, "no waypoints"));
     }
@@ -168,9 +170,6 @@ fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
     }
 }
 
-/// Rows are formatted into a buffer and written in pieces of about this size.
-const PIECE: usize = 1 << 16;
-
 fn push_pose(
     columns: &mut Columns<7>,
     row: &mut Vec<u8>,
@@ -191,50 +190,28 @@ fn push_pose(
 
 /// Writes a tagged path CSV (with the `segment` column), header included.
 pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Result<()> {
-    let mut buf = Vec::with_capacity(PIECE + 256);
-    buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
-    buf.extend_from_slice(b",segment\n");
-    let mut columns = Columns::default();
-    for p in waypoints {
-        push_pose(
-            &mut columns,
-            &mut buf,
-            &p.position,
-            &p.orientation,
-            p.stroke,
-        );
-        buf.push(b',');
-        buf.extend_from_slice(p.segment.name().as_bytes());
-        buf.push(b'\n');
-        if buf.len() >= PIECE {
-            w.write_all(&buf)?;
-            buf.clear();
+    writeln!(w, "{},segment", PATH_COLUMNS.join(","))?;
+    text::write_pieces(w, waypoints, |piece, out| {
+        let mut columns = Columns::default();
+        for p in piece {
+            push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
+            out.push(b',');
+            out.extend_from_slice(p.segment.name().as_bytes());
+            out.push(b'\n');
         }
-    }
-    w.write_all(&buf)
+    })
 }
 
 /// Writes an untagged path CSV (no `segment` column): a plan as a geometric planner gives it.
 pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::io::Result<()> {
-    let mut buf = Vec::with_capacity(PIECE + 256);
-    buf.extend_from_slice(PATH_COLUMNS.join(",").as_bytes());
-    buf.push(b'\n');
-    let mut columns = Columns::default();
-    for p in waypoints {
-        push_pose(
-            &mut columns,
-            &mut buf,
-            &p.position,
-            &p.orientation,
-            p.stroke,
-        );
-        buf.push(b'\n');
-        if buf.len() >= PIECE {
-            w.write_all(&buf)?;
-            buf.clear();
+    writeln!(w, "{}", PATH_COLUMNS.join(","))?;
+    text::write_pieces(w, waypoints, |piece, out| {
+        let mut columns = Columns::default();
+        for p in piece {
+            push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
+            out.push(b'\n');
         }
-    }
-    w.write_all(&buf)
+    })
 }
 
 #[cfg(test)]
@@ -265,6 +242,50 @@ mod tests {
             assert_eq!(a.stroke, b.stroke);
             assert!((a.orientation.coords - b.orientation.coords).norm() < 1e-6);
         }
+    }
+
+    #[test]
+    fn large_files_read_on_every_core_as_on_one_and_errors_keep_their_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("big.csv");
+        let down = Quat::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI);
+        let waypoints: Vec<Waypoint> = (0..120_000)
+            .map(|i| Waypoint {
+                position: Vec3::new(0.002 * (i % 500) as f32, 0.02 * (i / 500) as f32, 0.15),
+                orientation: down,
+                stroke: (i / 500) as u16,
+                segment: SegmentClass::Straight,
+            })
+            .collect();
+        crate::output::write_to(&file, |w| write_tagged(w, &waypoints)).unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        let mut one = String::from(text.lines().next().unwrap());
+        one.push('\n');
+        for w in &waypoints {
+            let mut row = Vec::new();
+            push_pose(
+                &mut Columns::default(),
+                &mut row,
+                &w.position,
+                &w.orientation,
+                w.stroke,
+            );
+            one.push_str(&String::from_utf8(row).unwrap());
+            one.push_str(",straight\n");
+        }
+        assert_eq!(text, one, "formatted on every core as row by row");
+        let back = read_path_csv(&file).unwrap();
+        assert_eq!(back.len(), waypoints.len());
+        assert!(back
+            .iter()
+            .zip(&waypoints)
+            .all(|(b, w)| b.position == w.position));
+        // A bad row late in the file is named by its own line.
+        let mut lines: Vec<&str> = text.lines().collect();
+        lines[100_001] = "0,0,oops,1,0,0,0,0,straight";
+        std::fs::write(&file, lines.join("\n")).unwrap();
+        let e = read_path_csv(&file).unwrap_err().to_string();
+        assert!(e.contains("big.csv:100002: column 3 (z)"), "{e}");
     }
 
     #[test]

@@ -8,8 +8,13 @@ pub const QUOTE_LIMIT: usize = 80;
 /// The lines of a text held in memory, numbered from 1: `\n` or `\r\n` ends a line, and a
 /// UTF-8 byte-order mark before the first line is skipped.
 pub fn lines_of(text: &[u8]) -> impl Iterator<Item = (u64, &[u8])> {
+    lines_from(text, 1)
+}
+
+/// The lines of a piece of text whose first line is number `first`.
+fn lines_from(text: &[u8], first: u64) -> impl Iterator<Item = (u64, &[u8])> {
     let mut rest = text;
-    let mut number = 0;
+    let mut number = first - 1;
     std::iter::from_fn(move || {
         if rest.is_empty() {
             return None;
@@ -27,6 +32,108 @@ pub fn lines_of(text: &[u8]) -> impl Iterator<Item = (u64, &[u8])> {
         let line = line.strip_suffix(b"\n").unwrap_or(line);
         Some((number, line.strip_suffix(b"\r").unwrap_or(line)))
     })
+}
+
+/// Texts smaller than this are read on one thread.
+const PARALLEL_BYTES: usize = 1 << 20;
+
+/// The lines of `text` from byte `start` on (whose first line is number `first`), cut at line
+/// boundaries into one piece per core and read on the cores at once: `read` turns a piece's
+/// lines into rows, or gives the piece's first error. The pieces come back in file order, each
+/// with its rows; the first error in file order is the one returned. What comes back does not
+/// depend on the number of cores.
+pub fn read_pieces<T, E, F>(
+    text: &[u8],
+    start: usize,
+    first: u64,
+    read: F,
+) -> Result<Vec<Vec<T>>, E>
+where
+    T: Send,
+    E: Send,
+    F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>) -> Result<Vec<T>, E> + Sync,
+{
+    let body = text.get(start..).unwrap_or_default();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
+    let pieces = if body.len() < PARALLEL_BYTES {
+        1
+    } else {
+        cores
+    };
+    // Each piece: its bytes and the number of its first line.
+    let mut cuts = Vec::with_capacity(pieces);
+    let (mut from, mut line) = (0, first);
+    for k in 1..=pieces {
+        let to = match k == pieces {
+            true => body.len(),
+            false => {
+                let guess = (body.len() * k / pieces).max(from);
+                memchr::memchr(b'\n', &body[guess..]).map_or(body.len(), |at| guess + at + 1)
+            }
+        };
+        cuts.push((&body[from..to], line));
+        line += memchr::memchr_iter(b'\n', &body[from..to]).count() as u64;
+        from = to;
+    }
+    let read = &read;
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = cuts
+            .into_iter()
+            .map(|(piece, first)| scope.spawn(move || read(&mut lines_from(piece, first))))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    })
+}
+
+/// Rows formatted at once by [`write_pieces`]: enough to keep every core busy, few enough to
+/// keep the formatted text small.
+pub const BLOCK: usize = 1 << 16;
+
+/// Formats `items` with `format` (a whole piece at a time, into a buffer) on every core, a
+/// block at a time, and writes the text in order. The bytes do not depend on the number of
+/// cores as long as `format` of a piece equals `format` of its parts one after the other.
+pub fn write_pieces<T, F>(
+    out: &mut dyn std::io::Write,
+    items: &[T],
+    format: F,
+) -> std::io::Result<()>
+where
+    T: Sync,
+    F: Fn(&[T], &mut Vec<u8>) + Sync,
+{
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
+    let format = &format;
+    for block in items.chunks(BLOCK * cores) {
+        if cores == 1 || block.len() < 4096 {
+            let mut text = Vec::with_capacity(block.len() * 64);
+            format(block, &mut text);
+            out.write_all(&text)?;
+            continue;
+        }
+        let texts: Vec<Vec<u8>> = std::thread::scope(|scope| {
+            let handles: Vec<_> = block
+                .chunks(block.len().div_ceil(cores))
+                .map(|piece| {
+                    scope.spawn(move || {
+                        let mut text = Vec::with_capacity(piece.len() * 64);
+                        format(piece, &mut text);
+                        text
+                    })
+                })
+                .collect();
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
+        });
+        for text in &texts {
+            out.write_all(text)?;
+        }
+    }
+    Ok(())
 }
 
 /// A whole regular file in memory (see [`crate::open_regular`]).

@@ -31,8 +31,9 @@ pub struct Sample {
 /// Reads a demonstration: at least 3 samples, time increasing, unit quaternions.
 pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
     let text = crate::text::read_regular(file)?;
-    let mut lines = crate::text::lines_of(&text);
-    let header = lines.next().map_or(&[][..], |(_, l)| l);
+    let header = crate::text::lines_of(&text)
+        .next()
+        .map_or(&[][..], |(_, l)| l);
     if fields(header, b',')
         .take(DEMONSTRATION_COLUMNS.len())
         .ne(DEMONSTRATION_COLUMNS.iter().map(|c| c.as_bytes()))
@@ -43,26 +44,40 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             format!("header must start with {}", DEMONSTRATION_COLUMNS.join(",")),
         ));
     }
-    let mut out: Vec<Sample> = Vec::with_capacity(text.len() / 80);
-    for (number, line) in lines {
-        if line.trim_ascii().is_empty() {
-            continue;
+    let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
+    let increasing = "column 1 (t): time must increase";
+    let pieces = crate::text::read_pieces(&text, start, 2, |lines| {
+        let mut rows: Vec<(u64, Sample)> = Vec::new();
+        for (number, line) in lines {
+            if line.trim_ascii().is_empty() {
+                continue;
+            }
+            let invalid = |what: String| FileError::invalid(file, number, what);
+            let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
+            if rows.last().is_some_and(|(_, s)| v[0] <= s.t) {
+                return Err(invalid(increasing.into()));
+            }
+            let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
+            let norm = q.norm();
+            if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+                return Err(invalid("columns 5-8: quaternion norm is not 1".into()));
+            }
+            let sample = Sample {
+                t: v[0],
+                position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
+                orientation: Quat::new_unchecked(q / norm),
+            };
+            rows.push((number, sample));
         }
-        let invalid = |what: String| FileError::invalid(file, number, what);
-        let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
-        if out.last().is_some_and(|s| v[0] <= s.t) {
-            return Err(invalid("column 1 (t): time must increase".into()));
+        Ok(rows)
+    })?;
+    // Time must increase across the pieces' seams too.
+    let mut out: Vec<Sample> = Vec::with_capacity(pieces.iter().map(Vec::len).sum());
+    for (number, sample) in pieces.into_iter().flatten() {
+        if out.last().is_some_and(|s| sample.t <= s.t) {
+            return Err(FileError::invalid(file, number, increasing));
         }
-        let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
-        let norm = q.norm();
-        if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-            return Err(invalid("columns 5-8: quaternion norm is not 1".into()));
-        }
-        out.push(Sample {
-            t: v[0],
-            position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
-            orientation: Quat::new_unchecked(q / norm),
-        });
+        out.push(sample);
     }
     if out.len() < 3 {
         return Err(FileError::unusable(file, "fewer than 3 samples"));
@@ -131,19 +146,15 @@ impl From<&Output> for Row {
     }
 }
 
-/// Rows are formatted into a buffer and written in pieces of about this size.
-const PIECE: usize = 1 << 16;
-
-/// Writes a trajectory CSV row by row (memory does not grow with the run). With `every` N,
-/// only every Nth row is kept, and the last row always is.
+/// Writes a trajectory CSV row by row, memory bounded by a block of rows, formatted on every
+/// core. With `every` N, only every Nth row is kept, and the last row always is.
 pub struct TrajectoryWriter<W: Write> {
     out: W,
     rate_hz: u32,
-    columns: Columns<12>,
     every: u64,
     seen: u64,
     pending: Option<Row>,
-    buf: Vec<u8>,
+    block: Vec<Row>,
 }
 
 impl<W: Write> TrajectoryWriter<W> {
@@ -153,11 +164,10 @@ impl<W: Write> TrajectoryWriter<W> {
         Ok(Self {
             out,
             rate_hz,
-            columns: Columns::default(),
             every: every.max(1),
             seen: 0,
             pending: None,
-            buf: Vec::with_capacity(PIECE + 512),
+            block: Vec::with_capacity(crate::text::BLOCK),
         })
     }
 
@@ -167,10 +177,9 @@ impl<W: Write> TrajectoryWriter<W> {
         self.seen += 1;
         if keep {
             self.pending = None;
-            self.push(row);
-            if self.buf.len() >= PIECE {
-                self.out.write_all(&self.buf)?;
-                self.buf.clear();
+            self.block.push(*row);
+            if self.block.len() >= self.block.capacity() {
+                self.flush_block()?;
             }
         } else {
             self.pending = Some(*row);
@@ -178,30 +187,41 @@ impl<W: Write> TrajectoryWriter<W> {
         Ok(())
     }
 
-    fn push(&mut self, r: &Row) {
-        let b = &mut self.buf;
-        push_seconds(b, r.tick, self.rate_hz);
-        let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
-        for (k, v) in values.chain([&r.speed]).enumerate() {
-            b.push(b',');
-            self.columns.push_f32(k, b, *v);
-        }
-        b.push(b',');
-        b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
-        b.push(b',');
-        push_u64(b, u64::from(r.stroke));
-        b.push(b'\n');
+    fn flush_block(&mut self) -> std::io::Result<()> {
+        let rate = self.rate_hz;
+        crate::text::write_pieces(&mut self.out, &self.block, |piece, out| {
+            let mut columns = Columns::<12>::default();
+            for r in piece {
+                push_row(&mut columns, out, r, rate);
+            }
+        })?;
+        self.block.clear();
+        Ok(())
     }
 
     /// Writes the last row if it was skipped, flushes, and hands back the writer.
     pub fn finish(mut self) -> std::io::Result<W> {
         if let Some(last) = self.pending.take() {
-            self.push(&last);
+            self.block.push(last);
         }
-        self.out.write_all(&self.buf)?;
+        self.flush_block()?;
         self.out.flush()?;
         Ok(self.out)
     }
+}
+
+fn push_row(columns: &mut Columns<12>, b: &mut Vec<u8>, r: &Row, rate_hz: u32) {
+    push_seconds(b, r.tick, rate_hz);
+    let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
+    for (k, v) in values.chain([&r.speed]).enumerate() {
+        b.push(b',');
+        columns.push_f32(k, b, *v);
+    }
+    b.push(b',');
+    b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
+    b.push(b',');
+    push_u64(b, u64::from(r.stroke));
+    b.push(b'\n');
 }
 
 #[cfg(test)]

@@ -286,8 +286,13 @@ pub fn run(
     let (mut producer, consumer) = queue.split();
     let finished = AtomicBool::new(false);
     std::thread::scope(|scope| {
-        // Spawned before the loop asks for SCHED_FIFO, so that it does not inherit it.
-        let publisher = scope.spawn(|| publish(&settings.service, consumer, &finished));
+        // Spawned before the loop asks for SCHED_FIFO, so that it does not inherit it; a small
+        // stack, since every page of it is locked.
+        let publisher = std::thread::Builder::new()
+            .name("telemetry".into())
+            .stack_size(PUBLISHER_STACK)
+            .spawn_scoped(scope, || publish(&settings.service, consumer, &finished))
+            .map_err(|e| LiveError::Publisher(e.to_string()))?;
         let realtime = realtime_setup(settings.cpu, settings.priority);
         for line in &realtime {
             eprintln!("controller: {line}");
@@ -324,6 +329,9 @@ pub fn run(
         Ok((report, record))
     })
 }
+
+/// Stack of the publisher thread, bytes.
+const PUBLISHER_STACK: usize = 256 * 1024;
 
 /// Pause of the publisher between two looks at the queue.
 const PUBLISH_POLL: Duration = Duration::from_micros(100);

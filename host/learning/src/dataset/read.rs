@@ -10,8 +10,8 @@ use std::path::Path;
 
 /// One split of a dataset.
 pub struct SplitData {
-    /// Every sample's feature rows, one after the other.
-    pub features: Vec<[f32; FEATURES]>,
+    /// Every sample's feature rows, one after the other ([`FEATURES`] values a row).
+    pub features: Vec<f32>,
     /// Sample `i`'s rows are `offsets[i]..offsets[i + 1]`.
     pub offsets: Vec<usize>,
     /// Sample `i`'s workpiece: an index into `clouds`.
@@ -33,7 +33,9 @@ impl SplitData {
     /// Feature rows of sample `i`.
     pub fn features_of(&self, i: usize) -> &[[f32; FEATURES]] {
         let (a, b) = (self.offsets[i], self.offsets[i + 1]);
-        &self.features[a..b]
+        self.features[a * FEATURES..b * FEATURES]
+            .as_chunks::<FEATURES>()
+            .0
     }
 }
 
@@ -105,12 +107,13 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
         class("velocity_class", &vc)?,
         class("orientation_class", &oc)?,
     );
+    // The array as read, in row order, without a second copy.
+    let features = match features.is_standard_layout() {
+        true => features.into_raw_vec_and_offset().0,
+        false => features.iter().copied().collect(),
+    };
     Ok(SplitData {
-        features: features
-            .rows()
-            .into_iter()
-            .map(|r| std::array::from_fn(|k| r[k]))
-            .collect(),
+        features,
         offsets,
         object,
         classes: vc.into_iter().zip(oc).map(|(a, b)| [a, b]).collect(),
