@@ -32,6 +32,29 @@ pub struct Output {
     pub rules_acted: RuleMask,
     /// The last stroke's end has been reached; the tool holds it.
     pub done: bool,
+    /// The waypoint the tool is at or heading for: the start of the segment its progress lies
+    /// on, or a transit's destination.
+    pub waypoint: u32,
+    /// The tool has not progressed along the path (1 µm) for `stall_timeout` seconds while
+    /// not done: something keeps it from the lookahead point.
+    pub stalled: bool,
+}
+
+/// The longest a run of `path` with `rules` from rest on its start should take, seconds; a run
+/// still going after it is held up by something. Derived from the body, not measured:
+/// - every metre of stroke and transit at the slowest factor's speed, counted twice (the tool
+///   slows and builds up speed again at bends);
+/// - each stroke is arrived at twice (its start after a transit, its end), and each arrival
+///   closes the last lookahead to `arrival_tolerance` exponentially, with the time constant
+///   (damping + kd) / (factor · kp), after the body's own lag mass / (damping + kd); doubled.
+pub fn time_bound<const N: usize>(params: &ControlParams, path: &Path<N>, rules: &RuleSet) -> f32 {
+    let slowest = rules.slowest_factor();
+    let damping = params.body.linear_damping + params.kd_linear;
+    let cruise = (path.length() + path.transit_length()) / (params.nominal_speed() * slowest);
+    let closing = damping / (slowest * params.kp_linear);
+    let ratio = (params.lookahead / params.arrival_tolerance).max(core::f32::consts::E);
+    let arrival = closing * libm::logf(ratio) + params.body.mass / damping;
+    2.0 * cruise + 2.0 * (2.0 * arrival) * path.stroke_count() as f32
 }
 
 /// The fixed-rate controller. One [`Controller::step`] per tick.
@@ -40,14 +63,24 @@ pub struct Output {
 /// or rule set between two ticks swaps them at that boundary, whole. A path whose fingerprint
 /// differs from the last one starts over from the body's current pose (with a transit to its
 /// first waypoint).
+///
+/// The tick works in a frame that moves with the tool: the body's position is kept relative to
+/// an origin on the waypoint it is at (the start of its progress segment, or a transit's
+/// destination), rebased when that waypoint changes. Nearby f32 coordinates subtract exactly,
+/// so a slow tick's few micrometres of motion are resolved as well 100 m from the world's origin
+/// as at it; only the reported pose is absolute (to the f32 resolution there).
 #[derive(Clone, Debug)]
 pub struct Controller {
     params: ControlParams,
     dynamics: Dynamics,
     dt: f32,
     tick: u64,
+    /// Absolute position of the frame the state is kept in.
+    origin: Vec3,
+    /// The body, its position relative to `origin`.
     state: BodyState,
     cursor: Cursor,
+    stall_ticks: u32,
 }
 
 impl Controller {
@@ -60,8 +93,10 @@ impl Controller {
             dynamics: Dynamics::new(&params.body),
             dt: params.dt(),
             tick: 0,
-            state: BodyState::at_rest(start.position, start.orientation),
+            origin: start.position,
+            state: BodyState::at_rest(Vec3::zeros(), start.orientation),
             cursor: Cursor::start(&empty, &start),
+            stall_ticks: params.stall_ticks(),
         })
     }
 
@@ -87,42 +122,64 @@ impl Controller {
         self.tick
     }
 
-    /// The body's state now.
-    pub fn state(&self) -> &BodyState {
-        &self.state
+    /// The body's state now (its position absolute).
+    pub fn state(&self) -> BodyState {
+        BodyState {
+            position: self.state.position + self.origin,
+            ..self.state
+        }
+    }
+
+    /// Moves the frame's origin to `anchor`, re-expressing the body's position in it.
+    fn rebase(&mut self, anchor: Vec3) {
+        if anchor != self.origin {
+            self.state.position += self.origin - anchor;
+            self.origin = anchor;
+        }
     }
 
     /// Runs one tick on `path` with `rules`.
     pub fn step<const N: usize>(&mut self, path: &Path<N>, rules: &RuleSet) -> Output {
-        let pose = Pose {
-            position: self.state.position,
-            orientation: self.state.orientation,
-        };
         if self.cursor.fingerprint() != path.fingerprint() {
+            let pose = Pose {
+                position: self.state.position + self.origin,
+                orientation: self.state.orientation,
+            };
             self.cursor = Cursor::start(path, &pose);
             info!("controller: new path at tick {}", self.tick);
         }
-        let look = self.cursor.lookahead(path, &pose, self.params.lookahead);
+        if let Some(anchor) = self.cursor.anchor(path) {
+            self.rebase(anchor);
+        }
+        let p = self.state.position;
+        let look = self
+            .cursor
+            .lookahead(path, &p, &self.origin, self.params.lookahead);
         let effect = rules.effect(look.segment);
         let wrench = self.wrench(&tilted(&look, &effect), effect.effort_scale);
         self.cursor
-            .advance(path, &look, &pose.position, self.params.arrival_tolerance);
+            .advance(path, &look, &p, self.params.arrival_tolerance);
         self.state = self.state.advance(&self.dynamics, &wrench, self.dt);
         self.tick = self.tick.wrapping_add(1);
         Output {
             tick: self.tick,
             pose: Pose {
-                position: self.state.position,
+                position: self.state.position + self.origin,
                 orientation: self.state.orientation,
             },
             velocity: self.state.velocity,
             angular_velocity: self.state.angular_velocity,
             speed: self.state.velocity.norm(),
-            reference: look.reference,
+            reference: Pose {
+                position: look.reference.position + self.origin,
+                orientation: look.reference.orientation,
+            },
             segment: look.segment,
             stroke: look.stroke,
             rules_acted: effect.acted,
             done: look.done,
+            waypoint: self.cursor.waypoint(),
+            stalled: !look.done && self.cursor.still_ticks() > self.stall_ticks,
         }
     }
 
@@ -157,8 +214,10 @@ impl Fnv64 {
             o.segment.map_or(0xff, |s| s as u8),
             o.rules_acted.bits(),
             u8::from(o.done),
+            u8::from(o.stalled),
         ]);
         self.write(&o.stroke.to_le_bytes());
+        self.write(&o.waypoint.to_le_bytes());
     }
 }
 

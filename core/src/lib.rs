@@ -63,7 +63,7 @@ mod rules;
 pub mod scenario;
 
 pub use body::{BodyState, Wrench};
-pub use controller::{Controller, Output};
+pub use controller::{time_bound, Controller, Output};
 pub use digest::Fnv64;
 pub use geometry::{angle_between, axis_angle, nlerp, rotation_vector, Pose, Quat, Vec3};
 pub use params::{ControlParams, ParamError, RigidBody};

@@ -29,6 +29,7 @@ impl Default for RigidBody {
 /// Everything the controller needs besides the path and the rules.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default))]
 pub struct ControlParams {
     /// Control rate, ticks per second. dt = 1 / rate_hz.
     pub rate_hz: u32,
@@ -45,6 +46,8 @@ pub struct ControlParams {
     pub kd_angular: f32,
     /// Distance to a stroke's end (or start) under which it counts as reached, metres.
     pub arrival_tolerance: f32,
+    /// Time without progress along the path after which `Output::stalled` is set, seconds.
+    pub stall_timeout: f32,
     /// The tool.
     pub body: RigidBody,
 }
@@ -59,6 +62,7 @@ impl Default for ControlParams {
             kp_angular: 10.0,
             kd_angular: 0.0,
             arrival_tolerance: 0.001,
+            stall_timeout: 2.0,
             body: RigidBody::default(),
         }
     }
@@ -105,6 +109,16 @@ impl ControlParams {
         1.0 / self.rate_hz as f32
     }
 
+    /// [`Self::stall_timeout`] in ticks.
+    pub fn stall_ticks(&self) -> u32 {
+        let ticks = self.stall_timeout * self.rate_hz as f32;
+        if ticks < u32::MAX as f32 {
+            ticks as u32
+        } else {
+            u32::MAX
+        }
+    }
+
     /// Steady-state straight-line speed with no rules, m/s.
     pub fn nominal_speed(&self) -> f32 {
         self.kp_linear * self.lookahead / (self.body.linear_damping + self.kd_linear)
@@ -121,6 +135,7 @@ impl ControlParams {
             ("kp_linear", self.kp_linear),
             ("kp_angular", self.kp_angular),
             ("arrival_tolerance", self.arrival_tolerance),
+            ("stall_timeout", self.stall_timeout),
             ("body.mass", b.mass),
             ("body.inertia[0]", b.inertia[0]),
             ("body.inertia[1]", b.inertia[1]),

@@ -114,9 +114,11 @@ const MAX_COORDINATE_M: f32 = 1000.0;
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Node {
     pub(crate) waypoint: Waypoint,
-    /// Arc length from the start of this node's stroke, metres.
-    pub(crate) arc: f32,
-    /// 1 / length of the segment that starts here, 1/m; 0 where none does (a stroke's end).
+    /// Length of the segment that starts here, metres; 0 where none does (a stroke's end).
+    /// Lengths, never arc lengths from a stroke's start, are what the tick adds up: they keep
+    /// their precision however long the stroke.
+    length: f32,
+    /// 1 / `length`, 1/m; 0 where no segment starts here.
     pub(crate) inverse_length: f32,
 }
 
@@ -124,6 +126,11 @@ impl Node {
     /// No segment starts here: this is the last waypoint of its stroke.
     pub(crate) fn ends_stroke(&self) -> bool {
         self.inverse_length == 0.0
+    }
+
+    /// Length of the segment that starts here, metres (0 at a stroke's end).
+    pub(crate) fn length(&self) -> f32 {
+        self.length
     }
 }
 
@@ -169,7 +176,7 @@ impl<const N: usize> Path<N> {
     pub fn push(&mut self, waypoint: Waypoint) -> Result<(), PathError> {
         let index = self.nodes.len();
         let waypoint = validated(waypoint, index)?;
-        let arc = match self.nodes.last() {
+        let step = match self.nodes.last() {
             Some(prev) if prev.waypoint.stroke > waypoint.stroke => {
                 return Err(PathError::StrokeOrder { index })
             }
@@ -178,27 +185,30 @@ impl<const N: usize> Path<N> {
                 if step < MIN_SPACING_M {
                     return Err(PathError::Duplicate { index });
                 }
-                prev.arc + step
+                Some(step)
             }
-            _ => 0.0,
+            _ => None,
         };
-        let new_stroke = arc == 0.0;
         self.nodes
             .push(Node {
                 waypoint,
-                arc,
+                length: 0.0,
                 inverse_length: 0.0,
             })
             .map_err(|_| PathError::Full { capacity: N })?;
-        if new_stroke {
-            self.strokes = self.strokes.saturating_add(1);
-        } else if let Some(prev) = self
-            .nodes
-            .len()
-            .checked_sub(2)
-            .and_then(|i| self.nodes.get_mut(i))
-        {
-            prev.inverse_length = 1.0 / (arc - prev.arc);
+        match step {
+            None => self.strokes = self.strokes.saturating_add(1),
+            Some(step) => {
+                if let Some(prev) = self
+                    .nodes
+                    .len()
+                    .checked_sub(2)
+                    .and_then(|i| self.nodes.get_mut(i))
+                {
+                    prev.length = step;
+                    prev.inverse_length = 1.0 / step;
+                }
+            }
         }
         self.fingerprint.write_waypoint(&waypoint);
         Ok(())
@@ -239,19 +249,37 @@ impl<const N: usize> Path<N> {
         self.nodes.iter().map(|n| &n.waypoint)
     }
 
-    /// Arc length from the start of the waypoint's stroke to it, metres.
-    pub fn arc_length(&self, index: usize) -> Option<f32> {
-        self.nodes.get(index).map(|n| n.arc)
+    /// Arc length from the start of the waypoint's stroke to it, metres, summed in f64 (for
+    /// reports: it walks back to the stroke's start).
+    pub fn arc_length(&self, index: usize) -> Option<f64> {
+        let stroke = self.nodes.get(index)?.waypoint.stroke;
+        let before = self.nodes.get(..index)?;
+        Some(
+            before
+                .iter()
+                .rev()
+                .take_while(|n| n.waypoint.stroke == stroke)
+                .map(|n| f64::from(n.length))
+                .sum(),
+        )
     }
 
     /// Sum of the strokes' lengths, metres (transits between strokes not included).
     pub fn length(&self) -> f32 {
+        self.nodes.iter().map(|n| f64::from(n.length)).sum::<f64>() as f32
+    }
+
+    /// Sum of the straight transits from each stroke's end to the next stroke's start, metres.
+    pub fn transit_length(&self) -> f32 {
         self.nodes
-            .iter()
-            .zip(self.nodes.iter().skip(1))
-            .filter(|(_, b)| b.arc > 0.0)
-            .map(|(a, b)| b.arc - a.arc)
-            .sum()
+            .windows(2)
+            .filter_map(|pair| match pair {
+                [a, b] if a.waypoint.stroke != b.waypoint.stroke => Some(f64::from(
+                    (b.waypoint.position - a.waypoint.position).norm(),
+                )),
+                _ => None,
+            })
+            .sum::<f64>() as f32
     }
 
     /// A 64-bit digest of every waypoint's bits: equal paths have equal fingerprints. The

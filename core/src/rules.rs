@@ -304,6 +304,14 @@ impl RuleSet {
         &self.rules
     }
 
+    /// The smallest speed factor any segment runs at: the least velocity scale acting on a
+    /// class, or 1 if none slows one down.
+    pub fn slowest_factor(&self) -> f32 {
+        [self.straight.effort_scale, self.corner.effort_scale]
+            .into_iter()
+            .fold(1.0, f32::min)
+    }
+
     /// The combined effect on a segment; `None` (transit, hold) is always neutral.
     pub fn effect(&self, segment: Option<SegmentClass>) -> Effect {
         match segment {

@@ -74,6 +74,8 @@ pub mod fault {
     pub const REJECTED: u32 = 4;
     /// This tick woke after the next deadline had already passed.
     pub const OVERRUN: u32 = 8;
+    /// The tool has made no progress along the path for the robot's `stall_timeout`.
+    pub const STALLED: u32 = 16;
 }
 
 /// What the controller did this tick; published every tick.
@@ -86,7 +88,9 @@ pub struct Telemetry {
     pub faults: u32,
     /// The controller's rate: `tick / rate_hz` is the time of the sample, seconds.
     pub rate_hz: u32,
-    pub reserved: u32,
+    /// The waypoint the tool is at or heading for (the start of its progress segment, or a
+    /// transit's destination).
+    pub waypoint: u32,
     /// Ticks of the loop since the controller started.
     pub loop_tick: u64,
     /// Ticks of the core controller since it was made (when the first path arrived).
@@ -332,6 +336,7 @@ impl Telemetry {
             t.segment = segment_code(o.segment);
             t.rules_acted = u32::from(o.rules_acted.bits());
             t.done = u32::from(o.done);
+            t.waypoint = o.waypoint;
             t.tilt = knack_core::angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
         }
         t

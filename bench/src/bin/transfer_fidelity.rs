@@ -13,7 +13,7 @@ use knack_learning::dataset::{demonstrate, draw_rules};
 use knack_learning::transfer::{fidelity, profile, transfer};
 use knack_learning::RuleModel;
 use knack_live::host_path;
-use knack_live::simulate::{simulate_all, DEMONSTRATION_GIVE_UP_SECONDS};
+use knack_live::simulate::simulate_all;
 use rand::SeedableRng;
 use std::path::PathBuf;
 
@@ -51,12 +51,7 @@ fn main() -> anyhow::Result<()> {
             let new_part = workpiece(target, seed + 7);
             let new_path = host_path(&Segmenter::default().tag(&new_part.path()))?;
             let (inferred, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path)?;
-            let reference = simulate_all(
-                &*new_path,
-                &truth,
-                ControlParams::default(),
-                DEMONSTRATION_GIVE_UP_SECONDS,
-            )?;
+            let reference = simulate_all(&*new_path, &truth, ControlParams::default(), None)?;
             let (s, t) = fidelity(&profile(&refined), &profile(&reference));
             let within = s / nominal <= 0.05 && t <= 0.02;
             ok += usize::from(within);

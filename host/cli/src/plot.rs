@@ -125,6 +125,8 @@ pub struct Trace {
     speed: Vec<f32>,
     tilt: Vec<f32>,
     corner: Vec<bool>,
+    /// The tool's position at each kept point, metres.
+    position: Vec<[f64; 3]>,
 }
 
 /// Distance between kept points of a [`Trace`], metres.
@@ -141,6 +143,7 @@ impl Trace {
             self.speed.push(o.speed);
             self.tilt.push(tilt(o));
             self.corner.push(corner);
+            self.position.push(o.pose.position.map(f64::from).into());
         }
     }
 
@@ -172,6 +175,77 @@ impl Trace {
     }
 }
 
+/// Speed and tilt against distance, one panel each, corners shaded (from the first run).
+fn draw_speed_and_tilt<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    runs: &[(&str, &Trace)],
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let traces = || runs.iter().map(|(_, t)| *t);
+    let end = traces()
+        .filter_map(|t| t.distance.last().copied())
+        .fold(0.01, f32::max);
+    let max_speed = traces()
+        .flat_map(|t| t.speed.iter().copied())
+        .fold(0.01, f32::max)
+        * 1.1;
+    let max_tilt = traces()
+        .flat_map(|t| t.tilt.iter().copied())
+        .fold(0.05, f32::max)
+        * 1.1;
+    let spans = traces().next().map(Trace::corner_spans).unwrap_or_default();
+    for (k, (panel, (label, top))) in area
+        .split_evenly((2, 1))
+        .iter()
+        .zip([("speed (m/s)", max_speed), ("tilt (rad)", max_tilt)])
+        .enumerate()
+    {
+        let mut chart = ChartBuilder::on(panel)
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0f32..end, 0f32..top)
+            .map_err(e)?;
+        chart
+            .configure_mesh()
+            .x_desc("distance along the path (m); corners shaded")
+            .y_desc(label)
+            .draw()
+            .map_err(e)?;
+        chart
+            .draw_series(
+                spans
+                    .iter()
+                    .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, top)], SHADE.filled())),
+            )
+            .map_err(e)?;
+        for (i, (name, t)) in runs.iter().enumerate() {
+            let ys = if k == 0 { &t.speed } else { &t.tilt };
+            let color = RUN_COLORS[i % RUN_COLORS.len()];
+            chart
+                .draw_series(LineSeries::new(
+                    t.distance.iter().copied().zip(ys.iter().copied()),
+                    color.stroke_width(2),
+                ))
+                .map_err(e)?
+                .label(*name)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// Line colours of the runs, in order.
+const RUN_COLORS: [RGBColor; 3] = [BLACK, STRAIGHT, CORNER];
+
 struct SpeedAndTilt<'a> {
     title: &'a str,
     runs: &'a [(&'a str, &'a Trace)],
@@ -184,69 +258,9 @@ impl Figure for SpeedAndTilt<'_> {
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        let traces = || self.runs.iter().map(|(_, t)| *t);
-        let end = traces()
-            .filter_map(|t| t.distance.last().copied())
-            .fold(0.01, f32::max);
-        let max_speed = traces()
-            .flat_map(|t| t.speed.iter().copied())
-            .fold(0.01, f32::max)
-            * 1.1;
-        let max_tilt = traces()
-            .flat_map(|t| t.tilt.iter().copied())
-            .fold(0.05, f32::max)
-            * 1.1;
-        let spans = traces().next().map(Trace::corner_spans).unwrap_or_default();
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
-        let colors = [BLACK, STRAIGHT, CORNER];
-        for (k, (panel, (label, top))) in root
-            .split_evenly((2, 1))
-            .iter()
-            .zip([("speed (m/s)", max_speed), ("tilt (rad)", max_tilt)])
-            .enumerate()
-        {
-            let mut chart = ChartBuilder::on(panel)
-                .margin(10)
-                .x_label_area_size(35)
-                .y_label_area_size(60)
-                .build_cartesian_2d(0f32..end, 0f32..top)
-                .map_err(e)?;
-            chart
-                .configure_mesh()
-                .x_desc("distance along the path (m); corners shaded")
-                .y_desc(label)
-                .draw()
-                .map_err(e)?;
-            chart
-                .draw_series(
-                    spans
-                        .iter()
-                        .map(|&(a, b)| Rectangle::new([(a, 0.0), (b, top)], SHADE.filled())),
-                )
-                .map_err(e)?;
-            for (i, (name, t)) in self.runs.iter().enumerate() {
-                let ys = if k == 0 { &t.speed } else { &t.tilt };
-                let color = colors[i % colors.len()];
-                chart
-                    .draw_series(LineSeries::new(
-                        t.distance.iter().copied().zip(ys.iter().copied()),
-                        color.stroke_width(2),
-                    ))
-                    .map_err(e)?
-                    .label(*name)
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
-                    });
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(e)?;
-        }
-        Ok(())
+        draw_speed_and_tilt(&root, self.runs)
     }
 }
 
@@ -254,6 +268,155 @@ impl Figure for SpeedAndTilt<'_> {
 /// (label, trace).
 pub fn speed_and_tilt(file: &Path, title: &str, runs: &[(&str, &Trace)]) -> Result<(), PlotError> {
     render(file, &SpeedAndTilt { title, runs })
+}
+
+/// The view of a path along its axis of least extent: the two coordinates drawn, their names,
+/// and the centre subtracted (so a path far from the origin plots with its own scale).
+struct View {
+    axes: [usize; 2],
+    centre: [f64; 3],
+}
+
+impl View {
+    fn of(waypoints: &[Waypoint]) -> Self {
+        let mut lo = [f64::MAX; 3];
+        let mut hi = [f64::MIN; 3];
+        for w in waypoints {
+            for k in 0..3 {
+                lo[k] = lo[k].min(f64::from(w.position[k]));
+                hi[k] = hi[k].max(f64::from(w.position[k]));
+            }
+        }
+        let extent = |k: usize| hi[k] - lo[k];
+        let flat = (0..3)
+            .min_by(|&a, &b| extent(a).total_cmp(&extent(b)).then(b.cmp(&a)))
+            .unwrap_or(2);
+        let mut axes = [0, 1];
+        let mut n = 0;
+        for k in (0..3).filter(|&k| k != flat) {
+            if let Some(slot) = axes.get_mut(n) {
+                *slot = k;
+            }
+            n += 1;
+        }
+        let centre = [0, 1, 2].map(|k| {
+            if waypoints.is_empty() {
+                0.0
+            } else {
+                (lo[k] + hi[k]) / 2.0
+            }
+        });
+        Self { axes, centre }
+    }
+
+    fn name(&self, i: usize) -> &'static str {
+        ["x", "y", "z"][self.axes[i]]
+    }
+
+    fn project(&self, p: [f64; 3]) -> (f32, f32) {
+        let [a, b] = self.axes;
+        (
+            (p[a] - self.centre[a]) as f32,
+            (p[b] - self.centre[b]) as f32,
+        )
+    }
+}
+
+/// The path's waypoints (coloured by class) and each run's executed trajectory, seen along
+/// the path's axis of least extent, to equal scale.
+fn draw_top_view<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    waypoints: &[Waypoint],
+    runs: &[(&str, &Trace)],
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let view = View::of(waypoints);
+    let points = waypoints
+        .iter()
+        .map(|w| view.project(w.position.map(f64::from).into()))
+        .chain(
+            runs.iter()
+                .flat_map(|(_, t)| t.position.iter().map(|p| view.project(*p))),
+        );
+    let half = points.fold(0.005f32, |m, (x, y)| m.max(x.abs()).max(y.abs())) * 1.05;
+    let centre = |i: usize| view.centre[view.axes[i]];
+    let mut chart = ChartBuilder::on(area)
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(-half..half, -half..half)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(format!("{} − {:.3} (m)", view.name(0), centre(0)))
+        .y_desc(format!("{} − {:.3} (m)", view.name(1), centre(1)))
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(waypoints.iter().map(|w| {
+            let (x, y) = view.project(w.position.map(f64::from).into());
+            Circle::new((x, y), 2, class_color(w.segment).filled())
+        }))
+        .map_err(e)?;
+    for (i, (name, t)) in runs.iter().enumerate() {
+        let color = RUN_COLORS[i % RUN_COLORS.len()];
+        chart
+            .draw_series(LineSeries::new(
+                t.position.iter().map(|p| view.project(*p)),
+                color.stroke_width(1),
+            ))
+            .map_err(e)?
+            .label(format!("{name}: tool"))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+struct PathAndRuns<'a> {
+    title: &'a str,
+    waypoints: &'a [Waypoint],
+    runs: &'a [(&'a str, &'a Trace)],
+}
+
+impl Figure for PathAndRuns<'_> {
+    fn size(&self) -> (u32, u32) {
+        (1800, 800)
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        root.fill(&WHITE).map_err(e)?;
+        let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
+        let (left, right) = root.split_horizontally(800);
+        draw_top_view(&left, self.waypoints, self.runs)?;
+        draw_speed_and_tilt(&right, self.runs)
+    }
+}
+
+/// The path with each run's trajectory over it (left), and speed and tilt along the path
+/// (right); `runs` are (label, trace).
+pub fn path_and_runs(
+    file: &Path,
+    title: &str,
+    waypoints: &[Waypoint],
+    runs: &[(&str, &Trace)],
+) -> Result<(), PlotError> {
+    render(
+        file,
+        &PathAndRuns {
+            title,
+            waypoints,
+            runs,
+        },
+    )
 }
 
 struct Segments<'a> {

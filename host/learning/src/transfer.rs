@@ -5,7 +5,7 @@
 use crate::infer::{Inference, ModelError, RuleModel};
 use knack_core::{angle_between, ControlParams, Output, Path, RuleSet, Vec3};
 use knack_formats::{Mesh, Sample};
-use knack_live::simulate::{simulate_all, SimulateError, DEMONSTRATION_GIVE_UP_SECONDS};
+use knack_live::simulate::{simulate_all, SimulateError};
 
 /// Speed and tilt along the path (every tick).
 #[derive(Clone, Debug, Default)]
@@ -131,12 +131,7 @@ pub fn transfer<const N: usize>(
 ) -> Result<(Inference, Vec<Output>), TransferError> {
     let inferred = model.infer_demonstration(demo, demo_cad)?;
     let rules = RuleSet::new(&inferred.rules).map_err(TransferError::Rules)?;
-    let outputs = simulate_all(
-        path,
-        &rules,
-        ControlParams::default(),
-        DEMONSTRATION_GIVE_UP_SECONDS,
-    )?;
+    let outputs = simulate_all(path, &rules, ControlParams::default(), None)?;
     Ok((inferred, outputs))
 }
 
@@ -183,6 +178,8 @@ mod tests {
                     stroke: 0,
                     rules_acted: RuleMask::default(),
                     done: false,
+                    waypoint: 0,
+                    stalled: false,
                 }
             })
             .collect()

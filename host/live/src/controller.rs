@@ -56,6 +56,9 @@ pub struct Report {
     /// Publication to application of each rule set, µs (CLOCK_MONOTONIC across processes).
     pub update_latency_us: Vec<f64>,
     pub host_lost_at_loop_tick: Option<u64>,
+    /// The first loop tick at which the tool was stalled (`fault::STALLED`), if any.
+    #[serde(default)]
+    pub stalled_at_loop_tick: Option<u64>,
     /// FNV-1a digest of every core output, as `knack replay` recomputes it.
     pub digest: String,
     /// The record's buffers filled before the run ended: it stops early.
@@ -119,6 +122,7 @@ pub struct ControllerLoop {
     rules_applied: Vec<(u64, u64)>,
     paths_applied: Vec<(u64, u64)>,
     latency_us: Vec<f64>,
+    stalled_at: Option<u64>,
 }
 
 impl ControllerLoop {
@@ -151,6 +155,7 @@ impl ControllerLoop {
             rules_applied: Vec::with_capacity(LOG),
             paths_applied: Vec::with_capacity(LOG),
             latency_us: Vec::with_capacity(LOG),
+            stalled_at: None,
         })
     }
 
@@ -213,6 +218,10 @@ impl ControllerLoop {
         t.path_id = self.running.path_id();
         t.rejected = self.rejected;
         t.faults = fault_bits(lost, self.running.idle(), self.rejected, overran);
+        if output.is_some_and(|o| o.stalled) {
+            t.faults |= fault::STALLED;
+            self.stalled_at.get_or_insert(self.loop_tick);
+        }
         self.loop_tick += 1;
         Ok(t)
     }
@@ -267,6 +276,7 @@ impl ControllerLoop {
             paths_applied: self.paths_applied,
             update_latency_us: self.latency_us,
             host_lost_at_loop_tick: self.host.lost_at,
+            stalled_at_loop_tick: self.stalled_at,
             digest: format!("{:#018x}", self.digest.finish()),
             record_cut_short: self.record.cut_short(),
             telemetry_dropped: 0,

@@ -1,22 +1,40 @@
 //! Runs a path and rules through knack-core offline, tick by tick, until the path is done.
 
 use knack_core::{
-    ControlParams, Controller, Output, ParamError, Path, Pose, RuleMask, RuleSet, Vec3,
+    time_bound, ControlParams, Controller, Output, ParamError, Path, Pose, RuleMask, RuleSet, Vec3,
 };
-
-/// Default give-up time of `knack simulate` and the demo, seconds of simulated time.
-pub const GIVE_UP_SECONDS: f64 = 3600.0;
-/// Give-up time of demonstrations and transfer runs, seconds: the slowest rules (0.1 of the
-/// nominal speed) on the longest generated paths.
-pub const DEMONSTRATION_GIVE_UP_SECONDS: f64 = 20_000.0;
 
 /// Why a simulation stopped short.
 #[derive(Debug, thiserror::Error)]
 pub enum SimulateError {
     #[error("controller parameters: {0}")]
     Params(ParamError),
-    #[error("the path was not finished after {0} s of simulated time")]
+    #[error(
+        "the path was not finished after {0:.0} s of simulated time (its bound from length, \
+         nominal speed and slowest factor; raise it with --max-seconds)"
+    )]
     Unfinished(f64),
+    #[error(
+        "the tool stalled at {seconds:.3} s: no progress for the stall timeout at waypoint \
+         {waypoint} (stroke {stroke}, {arc:.4} m along it)"
+    )]
+    Stalled {
+        seconds: f64,
+        waypoint: u32,
+        stroke: u16,
+        arc: f64,
+    },
+}
+
+/// How long [`simulate`] runs before it gives up, seconds: `max_seconds` if given, else the
+/// core's [`time_bound`] for the path, rules and parameters.
+pub fn give_up_seconds<const N: usize>(
+    path: &Path<N>,
+    rules: &RuleSet,
+    params: &ControlParams,
+    max_seconds: Option<f64>,
+) -> f64 {
+    max_seconds.unwrap_or_else(|| f64::from(time_bound(params, path, rules)))
 }
 
 /// The state at tick 0, at rest on the path's start, as an output sample.
@@ -37,21 +55,24 @@ fn at_rest(controller: &Controller) -> Output {
         stroke: 0,
         rules_acted: RuleMask::default(),
         done: false,
+        waypoint: 0,
+        stalled: false,
     }
 }
 
 /// Runs `path` with `rules` from rest on its first waypoint until it is done, within
-/// `max_seconds`; `visit` sees every output from tick 0 (the state at rest) on. Returns the
-/// ticks run.
+/// [`give_up_seconds`]; `visit` sees every output from tick 0 (the state at rest) on. A stall
+/// (`Output::stalled`) stops the run with the waypoint it happened at. Returns the ticks run.
 pub fn simulate<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
     params: ControlParams,
-    max_seconds: f64,
+    max_seconds: Option<f64>,
     mut visit: impl FnMut(&Output),
 ) -> Result<u64, SimulateError> {
     let mut controller = Controller::at_start(params, path).map_err(SimulateError::Params)?;
-    let max_ticks = (max_seconds * f64::from(params.rate_hz)) as u64;
+    let limit = give_up_seconds(path, rules, &params, max_seconds);
+    let max_ticks = (limit * f64::from(params.rate_hz)).ceil() as u64;
     visit(&at_rest(&controller));
     for _ in 0..max_ticks {
         let out = controller.step(path, rules);
@@ -59,8 +80,20 @@ pub fn simulate<const N: usize>(
         if out.done {
             return Ok(out.tick);
         }
+        if out.stalled {
+            return Err(stalled(path, &params, &out));
+        }
     }
-    Err(SimulateError::Unfinished(max_seconds))
+    Err(SimulateError::Unfinished(limit))
+}
+
+fn stalled<const N: usize>(path: &Path<N>, params: &ControlParams, out: &Output) -> SimulateError {
+    SimulateError::Stalled {
+        seconds: out.tick as f64 / f64::from(params.rate_hz),
+        waypoint: out.waypoint,
+        stroke: out.stroke,
+        arc: path.arc_length(out.waypoint as usize).unwrap_or(0.0),
+    }
 }
 
 /// Every output of [`simulate`], kept.
@@ -68,7 +101,7 @@ pub fn simulate_all<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
     params: ControlParams,
-    max_seconds: f64,
+    max_seconds: Option<f64>,
 ) -> Result<Vec<Output>, SimulateError> {
     let mut outputs = Vec::new();
     simulate(path, rules, params, max_seconds, |o| outputs.push(*o))?;

@@ -16,7 +16,7 @@ use knack_live::controller::Report;
 use knack_live::host::{self, Feed};
 use knack_live::host_path;
 use knack_live::record::RecordFile;
-use knack_live::simulate::{simulate_all, GIVE_UP_SECONDS};
+use knack_live::simulate::simulate_all;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::sync::atomic::AtomicBool;
@@ -80,7 +80,7 @@ pub fn run(args: Args) -> Result<()> {
 
     let demo_part = workpiece(Family::Lshape, SEEDS.0);
     let demo_path = host_path(&segmenter.tag(&demo_part.path()))?;
-    let demo = simulate_all(&*demo_path, &truth, params, GIVE_UP_SECONDS)?;
+    let demo = simulate_all(&*demo_path, &truth, params, None)?;
     write_trajectory(&out.join("demo_lshape.csv"), &demo, params.rate_hz)?;
     write_obj(&out.join("lshape.obj"), &demo_part.mesh)?;
     let inferred = model.infer_demonstration(&samples(&demo, params.rate_hz), &demo_part.mesh)?;
@@ -134,8 +134,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut live = Vec::new();
     let digest = record.replay(|o| live.push(*o))?;
     let replayed = format!("{digest:#018x}") == report.digest;
-    let ground = simulate_all(&*tagged, &truth, params, GIVE_UP_SECONDS)?;
-    let nominal = simulate_all(&*tagged, &RuleSet::empty(), params, GIVE_UP_SECONDS)?;
+    let ground = simulate_all(&*tagged, &truth, params, None)?;
+    let nominal = simulate_all(&*tagged, &RuleSet::empty(), params, None)?;
     let fidelity = Fidelity::of(&live, &ground, params.nominal_speed());
     output::write_to(&out.join("window_live.csv"), |w| {
         host::write_telemetry(w, &fed.telemetry)

@@ -6,7 +6,7 @@ use anyhow::Result;
 use knack_core::{ControlParams, RuleSet};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{read_rules_json, Destination, Staged};
-use knack_live::simulate::{simulate, GIVE_UP_SECONDS};
+use knack_live::simulate::simulate;
 use std::path::PathBuf;
 
 /// Run a path and rules through the controller; write the trajectory CSV.
@@ -22,9 +22,11 @@ pub struct Args {
     /// Control rate, ticks per second.
     #[arg(long, default_value_t = 1000, value_name = "HZ")]
     rate_hz: u32,
-    /// Give up after this much simulated time, seconds.
-    #[arg(long, default_value_t = GIVE_UP_SECONDS, value_name = "S", value_parser = crate::args::positive)]
-    max_seconds: f64,
+    /// Give up after this much simulated time, seconds [default: twice the path's length
+    /// (strokes and transits) at the nominal speed times the slowest active factor, plus the
+    /// arrivals at each stroke; see `knack_core::time_bound`].
+    #[arg(long, value_name = "S", value_parser = crate::args::positive)]
+    max_seconds: Option<f64>,
     /// Trajectory CSV to write (`-`: standard output) [default: standard output, or nothing
     /// when --plot is given].
     #[arg(long, value_name = "TRAJ.csv")]
@@ -86,12 +88,14 @@ pub fn run(args: Args) -> Result<()> {
             nominal.push(o)
         })?;
         let title = format!(
-            "{}: with rules (black) and nominal (blue)",
+            "{}: path (dots: blue straight, red corner), with rules (black), nominal (blue)",
             args.path.display()
         );
-        plot::speed_and_tilt(
+        let waypoints: Vec<_> = path.waypoints().copied().collect();
+        plot::path_and_runs(
             file,
             &title,
+            &waypoints,
             &[("with rules", trace), ("nominal", &nominal)],
         )?;
     }

@@ -8,7 +8,7 @@ use knack_formats::rules_json::RulesFile;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{output, read_mesh, read_rules_json, read_trajectory_csv, Destination};
 use knack_learning::transfer::{transfer, Fidelity};
-use knack_live::simulate::{simulate_all, DEMONSTRATION_GIVE_UP_SECONDS};
+use knack_live::simulate::simulate_all;
 use std::path::PathBuf;
 
 /// Infer rules from a demonstration on one workpiece and inject them into a new path; the
@@ -71,18 +71,13 @@ pub fn run(args: Args) -> Result<()> {
     let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path)?;
     let fidelity = match &truth {
         Some(rules) => {
-            let truth = simulate_all(&*path, rules, params, DEMONSTRATION_GIVE_UP_SECONDS)?;
+            let truth = simulate_all(&*path, rules, params, None)?;
             Some(Fidelity::of(&refined, &truth, params.nominal_speed()))
         }
         None => None,
     };
     if let Some(file) = &args.plot.plot {
-        let nominal = simulate_all(
-            &*path,
-            &RuleSet::empty(),
-            params,
-            DEMONSTRATION_GIVE_UP_SECONDS,
-        )?;
+        let nominal = simulate_all(&*path, &RuleSet::empty(), params, None)?;
         let title = format!(
             "{}: refined (black) and nominal (blue)",
             args.path.display()

@@ -16,10 +16,10 @@ pub use rules::draw_rules;
 pub use write::{Summary, ARRAYS};
 
 use crate::features::{features, Resampler, FEATURES};
-use knack_core::{ControlParams, Controller, Path, Rule, RuleSet};
+use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Sample;
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
-use knack_live::simulate::{SimulateError, DEMONSTRATION_GIVE_UP_SECONDS};
+use knack_live::simulate::{simulate, SimulateError};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
@@ -98,28 +98,16 @@ pub fn demonstrate<const N: usize>(
     rules: &RuleSet,
 ) -> Result<Vec<Sample>, SimulateError> {
     let params = ControlParams::default();
-    let mut controller = Controller::at_start(params, path).map_err(SimulateError::Params)?;
-    let mut resampler = Resampler::default();
     let dt = f64::from(params.dt());
-    let first = path.waypoint(0).map(|w| Sample {
-        t: 0.0,
-        position: w.position,
-        orientation: w.orientation,
-    });
-    first.into_iter().for_each(|s| resampler.push(s));
-    let max_ticks = (DEMONSTRATION_GIVE_UP_SECONDS * f64::from(params.rate_hz)) as u64;
-    for _ in 0..max_ticks {
-        let o = controller.step(path, rules);
+    let mut resampler = Resampler::default();
+    simulate(path, rules, params, None, |o| {
         resampler.push(Sample {
             t: o.tick as f64 * dt,
             position: o.pose.position,
             orientation: o.pose.orientation,
-        });
-        if o.done {
-            return Ok(resampler.finish());
-        }
-    }
-    Err(SimulateError::Unfinished(DEMONSTRATION_GIVE_UP_SECONDS))
+        })
+    })?;
+    Ok(resampler.finish())
 }
 
 /// Object `index` of the dataset: its workpiece, cloud and demonstrations.
