@@ -201,7 +201,6 @@ struct Case {
     strokes: Vec<Stroke>,
     /// Per waypoint: its arc length within its stroke.
     arcs: Vec<f64>,
-    offset: Vec3,
 }
 
 /// Segment classes by curvature: a waypoint within 14 mm of arc of a bend is a corner.
@@ -249,7 +248,6 @@ fn build(strokes: &[Stroke], offset: Vec3, rules: &[Rule]) -> Case {
         path,
         rules: RuleSet::new(rules).expect("valid rules"),
         strokes: marks,
-        offset,
     }
 }
 
