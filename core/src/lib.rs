@@ -13,11 +13,14 @@
 //! tick count; seconds are `tick / rate_hz`.
 //!
 //! ## Precision
-//! Positions are f32. At 2 m from the origin one ulp is 2⁻²² m ≈ 0.24 µm, so a 2 m workpiece is
-//! resolved to better than a micrometre; at the nominal 0.04 m/s and 1 kHz a tick moves the tool
-//! 40 µm, i.e. about 170 ulps, so rounding perturbs a single step's displacement by ≤ 0.3 % and
-//! does not accumulate (the position loop is closed on absolute targets). Arc length restarts at
-//! every stroke, so it keeps the same resolution along a stroke.
+//! Positions are f32, but the tick works in a frame local to the tool: the body's position is
+//! kept relative to an origin on the waypoint it is at, moved when that waypoint changes, and
+//! waypoints are taken relative to it. Nearby f32 coordinates subtract exactly, so a slow
+//! tick's few micrometres of motion are resolved as well 100 m from the origin as at it, with
+//! the same work per tick and no double precision (the Cortex-M4F has a single-precision FPU).
+//! Distances along a stroke are kept relative to the progress segment, never as arc lengths
+//! from its start. Only the reported pose is absolute, to the f32 resolution there (12 µm at
+//! 100 m).
 //!
 //! ```
 //! use knack_core::{ControlParams, Controller, Path, Quat, Rule, RuleKind, RuleSet, SegmentClass,

@@ -107,3 +107,62 @@ pub fn simulate_all<const N: usize>(
     simulate(path, rules, params, max_seconds, |o| outputs.push(*o))?;
     Ok(outputs)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use knack_core::{Quat, Rule, RuleKind, SegmentClass, Target, Waypoint};
+
+    fn line(length: f32) -> Box<Path<16_384>> {
+        let down = Quat::from_axis_angle(&Vec3::x_axis(), core::f32::consts::PI);
+        let n = (length / 0.002).round() as usize;
+        let mut path: Box<Path<16_384>> = Box::default();
+        for i in 0..=n {
+            path.push(Waypoint {
+                position: Vec3::new(0.002 * i as f32, 0.0, 0.0),
+                orientation: down,
+                stroke: 0,
+                segment: SegmentClass::Straight,
+            })
+            .unwrap();
+        }
+        path
+    }
+
+    /// Invariant: a legal run slower than the old fixed 3,600 s finishes within the path's
+    /// own bound (16 m at 0.1 × 0.04 m/s is 4,000 s).
+    #[test]
+    fn a_slow_long_run_finishes_within_its_own_bound() {
+        let path = line(16.0);
+        let rules = RuleSet::new(&[Rule {
+            kind: RuleKind::VelocityScale,
+            target: Target::Straight,
+            value: 0.1,
+        }])
+        .unwrap();
+        let ticks = simulate(&*path, &rules, ControlParams::default(), None, |_| {}).unwrap();
+        assert!(ticks > 3_600_000, "{ticks} ticks");
+    }
+
+    /// Invariant: a tool that cannot progress (a pull of 1e-7 m/s) is reported as a stall at
+    /// its waypoint, not run to the give-up time.
+    #[test]
+    fn a_stalled_tool_stops_the_run_with_its_waypoint() {
+        let path = line(0.1);
+        let params = ControlParams {
+            kp_linear: 1e-4,
+            ..ControlParams::default()
+        };
+        let e = simulate(&*path, &RuleSet::empty(), params, None, |_| {}).unwrap_err();
+        match &e {
+            SimulateError::Stalled {
+                seconds, waypoint, ..
+            } => {
+                assert_eq!(*waypoint, 0);
+                assert!(*seconds < 3.0, "{seconds}");
+            }
+            other => panic!("{other}"),
+        }
+        assert!(e.to_string().contains("waypoint 0"), "{e}");
+    }
+}
