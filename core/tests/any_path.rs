@@ -307,7 +307,7 @@ fn run(case: &Case, params: ControlParams, max_seconds: f32) -> Run {
         r.ticks = o.tick;
         r.stalled |= o.stalled;
         // Every fourth tick: the tool moves at most 0.5 mm and turns at most 5 mrad in four.
-        if o.tick % 4 != 0 && !o.done {
+        if !o.tick.is_multiple_of(4) && !o.done {
             continue;
         }
         let tilt = angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());

@@ -22,8 +22,11 @@ fn down() -> Quat {
     Quat::from_axis_angle(&Vec3::x_axis(), PI)
 }
 
+/// A stroke's points and the arc lengths where its turn starts and ends.
+type Stroke = (Vec<Vec3>, (f32, f32));
+
 /// Points of the stroke and the arc lengths where it turns (start, end of the turn).
-fn two_legs(turn_deg: f32) -> (Vec<Vec3>, (f32, f32)) {
+fn two_legs(turn_deg: f32) -> Stroke {
     let turn = turn_deg.to_radians();
     let n = (LEG / SPACING).round() as usize;
     let mut points: Vec<Vec3> = (0..=n).map(|i| Vec3::x() * (SPACING * i as f32)).collect();
@@ -34,7 +37,7 @@ fn two_legs(turn_deg: f32) -> (Vec<Vec3>, (f32, f32)) {
 }
 
 /// A leg, an arc of `sweep` radians and `radius` (waypoints 0.5 mm apart on it), a leg.
-fn arc(radius: f32, sweep: f32) -> (Vec<Vec3>, (f32, f32)) {
+fn arc(radius: f32, sweep: f32) -> Stroke {
     let n = (LEG / SPACING).round() as usize;
     let mut points: Vec<Vec3> = (0..=n).map(|i| Vec3::x() * (SPACING * i as f32)).collect();
     let corner = Vec3::x() * LEG;
@@ -104,7 +107,7 @@ fn run(points: &[Vec3], turn: (f32, f32), factor: f32) -> Run {
     let (mut worst, mut away) = (0.0f32, 0.0f32);
     for _ in 0..bound {
         let o = c.step(&*path, &rules);
-        if o.tick % 5 == 0 {
+        if o.tick.is_multiple_of(5) {
             let (d, at) = off_path(points, &arcs, &o.pose.position);
             worst = worst.max(d);
             let near_turn = at > turn.0 - ZONE && at < turn.1 + ZONE;
@@ -132,7 +135,7 @@ fn straight(length: f32) -> Vec<Vec3> {
 }
 
 fn main() {
-    let mut cases: Vec<(String, (Vec<Vec3>, (f32, f32)))> = [30.0, 60.0, 90.0, 120.0, 150.0, 180.0]
+    let mut cases: Vec<(String, Stroke)> = [30.0, 60.0, 90.0, 120.0, 150.0, 180.0]
         .iter()
         .map(|deg| (format!("{deg}° turn"), two_legs(*deg)))
         .collect();

@@ -291,14 +291,11 @@ impl View {
         let flat = (0..3)
             .min_by(|&a, &b| extent(a).total_cmp(&extent(b)).then(b.cmp(&a)))
             .unwrap_or(2);
-        let mut axes = [0, 1];
-        let mut n = 0;
-        for k in (0..3).filter(|&k| k != flat) {
-            if let Some(slot) = axes.get_mut(n) {
-                *slot = k;
-            }
-            n += 1;
-        }
+        let axes = match flat {
+            0 => [1, 2],
+            1 => [0, 2],
+            _ => [0, 1],
+        };
         let centre = [0, 1, 2].map(|k| {
             if waypoints.is_empty() {
                 0.0
