@@ -4,10 +4,10 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use knack_core::Waypoint;
-use knack_formats::{output, read_path_csv, Destination, FileError};
-use knack_geometry::Segmenter;
+use knack_formats::{output, read_path_csv, Destination, FileError, PlannedWaypoint};
+use knack_geometry::{Preparation, PrepareError, Segmenter, Units};
 use knack_learning::RuleModel;
-use knack_live::{host_path, HostPath};
+use knack_live::{host_path, HostPath, PATH_CAPACITY};
 use std::path::{Path, PathBuf};
 
 /// The rule-inference model.
@@ -72,6 +72,15 @@ pub fn positive(text: &str) -> Result<f64, String> {
     }
 }
 
+/// A turn in degrees, above 0 and at most 180 (clap value parser).
+pub fn turn_degrees(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(v) if v > 0.0 && v <= 180.0 => Ok(v),
+        Ok(v) => Err(format!("{v} is not a turn above 0 and at most 180 degrees")),
+        Err(_) => Err(format!("{text:?} is not a number")),
+    }
+}
+
 /// A non-negative, finite number (clap value parser).
 pub fn non_negative(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
@@ -81,25 +90,112 @@ pub fn non_negative(text: &str) -> Result<f64, String> {
     }
 }
 
-/// A path file read, segmented where it has no `segment` column, and built into a controller
-/// path: the first waypoint the core refuses is named by its line in the file.
-pub fn tagged_path(file: &Path) -> Result<(Vec<Waypoint>, Box<HostPath>)> {
-    let planned = read_path_csv(file)?;
-    let tagged = Segmenter::default().tag_missing(&planned);
-    let path = host_path(&tagged).map_err(|e| {
-        let line = match e {
-            knack_core::PathError::Full { .. } => 0,
-            knack_core::PathError::NotFinite { index }
-            | knack_core::PathError::NotUnitQuaternion { index }
-            | knack_core::PathError::StrokeOrder { index }
-            | knack_core::PathError::Duplicate { index }
-            | knack_core::PathError::OutOfRange { index } => index as u64 + 2,
-        };
-        match line {
-            0 => FileError::unusable(file, e.to_string()),
-            line => FileError::invalid(file, line, e.to_string()),
+/// The unit of a path file's positions.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LengthUnit {
+    /// Metres.
+    M,
+    /// Millimetres.
+    Mm,
+}
+
+/// The units of a path file.
+#[derive(Args, Clone, Copy, Debug)]
+pub struct UnitsArg {
+    /// Unit of the path's positions: m or mm [default: m; a path over 50 m across or beyond
+    /// ±1000 m looks like millimetres and is refused until its unit is given].
+    #[arg(long, value_enum, value_name = "UNIT")]
+    pub units: Option<LengthUnit>,
+}
+
+impl From<LengthUnit> for Units {
+    fn from(unit: LengthUnit) -> Self {
+        match unit {
+            LengthUnit::M => Units::Metres,
+            LengthUnit::Mm => Units::Millimetres,
         }
-    })?;
+    }
+}
+
+impl UnitsArg {
+    fn declared(self) -> Option<Units> {
+        self.units.map(Units::from)
+    }
+}
+
+/// What becomes of the classes a path file gives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Classes {
+    /// Kept; a path with every class given is taken as it is.
+    Keep,
+    /// Dropped: the path is segmented afresh (and so resampled).
+    Replace,
+}
+
+/// A path file read and prepared as every command prepares it (`knack_geometry::prepare`):
+/// metres, checked as the controller checks it, duplicates dropped, resampled to 2 mm where it
+/// is to be segmented. Each notice goes to standard error as `<command>: notice: ...`.
+pub fn prepared_path(
+    file: &Path,
+    units: UnitsArg,
+    command: &str,
+    classes: Classes,
+) -> Result<Vec<PlannedWaypoint>> {
+    let mut planned = read_path_csv(file)?;
+    if classes == Classes::Replace {
+        planned.iter_mut().for_each(|w| w.segment = None);
+    }
+    let preparation = Preparation {
+        units: units.declared(),
+        capacity: PATH_CAPACITY,
+    };
+    let prepared = preparation
+        .prepare(planned)
+        .map_err(|e| refusal(file, &e, units))?;
+    for notice in &prepared.notices {
+        let place = |index| format!("{}:{}", file.display(), line_of(file, index));
+        eprintln!("{command}: notice: {}", notice.describe(place));
+    }
+    Ok(prepared.waypoints)
+}
+
+/// A preparation's refusal, with the file's line and what to do about the units.
+fn refusal(file: &Path, e: &PrepareError, units: UnitsArg) -> FileError {
+    let hint = match e {
+        PrepareError::LooksLikeMillimetres { .. } => {
+            "; pass --units mm if they are millimetres (or --units m to read them as metres)"
+        }
+        PrepareError::TooLong {
+            resampled_from: Some(_),
+            ..
+        } if units.units.is_none() => " (if its numbers are millimetres, pass --units mm)",
+        _ => "",
+    };
+    match e.index() {
+        Some(index) => FileError::invalid(file, line_of(file, index), e.to_string()),
+        None => FileError::unusable(file, format!("{e}{hint}")),
+    }
+}
+
+/// The line of `file` that holds waypoint `index`.
+fn line_of(file: &Path, index: usize) -> u64 {
+    std::fs::read(file).map_or(index as u64 + 2, |text| {
+        knack_formats::path_csv::waypoint_line(&text, index)
+    })
+}
+
+/// A path file prepared ([`prepared_path`]), segmented where it has no `segment` column, and
+/// built into a controller path.
+pub fn tagged_path(
+    file: &Path,
+    units: UnitsArg,
+    command: &str,
+) -> Result<(Vec<Waypoint>, Box<HostPath>)> {
+    let planned = prepared_path(file, units, command, Classes::Keep)?;
+    let tagged = Segmenter::default().tag_missing(&planned);
+    // Preparation refuses what the core refuses: this is a bug if it fails.
+    let path = host_path(&tagged)
+        .map_err(|e| FileError::unusable(file, format!("prepared path refused: {e}")))?;
     Ok((tagged, path))
 }
 

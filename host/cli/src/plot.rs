@@ -5,7 +5,7 @@
 //! `fonts-dejavu-core`; `./test.sh` installs it), registered once.
 
 use knack_core::{Output, SegmentClass, Waypoint};
-use knack_formats::output;
+use knack_formats::{output, Mesh};
 use knack_learning::eval::Prediction;
 use knack_learning::transfer::{tilt, Along};
 use plotters::coord::Shift;
@@ -368,6 +368,9 @@ fn draw_top_view<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
+    if runs.is_empty() {
+        return Ok(());
+    }
     chart
         .configure_series_labels()
         .background_style(WHITE.mix(0.8))
@@ -417,7 +420,9 @@ pub fn path_and_runs(
 }
 
 struct Segments<'a> {
+    title: &'a str,
     waypoints: &'a [Waypoint],
+    mesh: Option<&'a Mesh>,
 }
 
 fn class_color(c: SegmentClass) -> RGBColor {
@@ -429,52 +434,101 @@ fn class_color(c: SegmentClass) -> RGBColor {
 
 impl Figure for Segments<'_> {
     fn size(&self) -> (u32, u32) {
-        (1000, 900)
+        (1800, 850)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-        let w = self.waypoints;
-        let (x0, x1) = w.iter().fold((f32::MAX, f32::MIN), |(a, b), p| {
-            (a.min(p.position.x), b.max(p.position.x))
-        });
-        let (y0, y1) = w.iter().fold((f32::MAX, f32::MIN), |(a, b), p| {
-            (a.min(p.position.y), b.max(p.position.y))
-        });
-        let pad = 0.05 * (x1 - x0).max(y1 - y0).max(0.01);
         root.fill(&WHITE).map_err(e)?;
-        let mut chart = ChartBuilder::on(root)
-            .caption(
-                "segments: straight (blue), corner (red)",
-                ("sans-serif", 24),
-            )
-            .margin(15)
-            .x_label_area_size(40)
-            .y_label_area_size(60)
-            .build_cartesian_2d(x0 - pad..x1 + pad, y0 - pad..y1 + pad)
-            .map_err(e)?;
-        chart
-            .configure_mesh()
-            .x_desc("x (m)")
-            .y_desc("y (m)")
-            .draw()
-            .map_err(e)?;
-        chart
-            .draw_series(w.iter().map(|p| {
-                Circle::new(
-                    (p.position.x, p.position.y),
-                    2,
-                    class_color(p.segment).filled(),
-                )
-            }))
-            .map_err(e)?;
-        Ok(())
+        let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
+        let (left, right) = root.split_horizontally(850);
+        draw_top_view(&left, self.waypoints, &[])?;
+        draw_3d(&right, self.waypoints, self.mesh)
     }
 }
 
-/// The path seen from above, each waypoint coloured by its segment class.
-pub fn segments(file: &Path, waypoints: &[Waypoint]) -> Result<(), PlotError> {
-    render(file, &Segments { waypoints })
+/// The waypoints (coloured by class) and the mesh's edges in an oblique 3D view, z up, to
+/// equal scale.
+fn draw_3d<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    waypoints: &[Waypoint],
+    mesh: Option<&Mesh>,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let points: Vec<[f64; 3]> = waypoints
+        .iter()
+        .map(|w| w.position.map(f64::from).into())
+        .collect();
+    let vertices = mesh.map_or(&[][..], |m| &m.vertices[..]);
+    let (lo, hi) =
+        points
+            .iter()
+            .chain(vertices)
+            .fold(([f64::MAX; 3], [f64::MIN; 3]), |(lo, hi), p| {
+                (
+                    std::array::from_fn(|k| lo[k].min(p[k])),
+                    std::array::from_fn(|k| hi[k].max(p[k])),
+                )
+            });
+    let half = (0..3).map(|k| hi[k] - lo[k]).fold(0.01, f64::max) * 0.55;
+    let centre: [f64; 3] = std::array::from_fn(|k| (lo[k] + hi[k]) / 2.0);
+    let range = |k: usize| centre[k] - half..centre[k] + half;
+    // plotters draws its second axis upwards: give it z.
+    let at = |p: &[f64; 3]| (p[0], p[2], p[1]);
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "3D view: x right, y back, z up (grey: the mesh's edges)",
+            ("sans-serif", 20),
+        )
+        .margin(10)
+        .build_cartesian_3d(range(0), range(2), range(1))
+        .map_err(e)?;
+    chart.with_projection(|mut p| {
+        p.yaw = 0.6;
+        p.pitch = 0.45;
+        p.scale = 0.85;
+        p.into_matrix()
+    });
+    chart.configure_axes().draw().map_err(e)?;
+    if let Some(mesh) = mesh {
+        let grey = RGBColor(150, 150, 150).mix(0.5);
+        chart
+            .draw_series(mesh.triangles.iter().flat_map(|t| {
+                (0..3).map(move |k| {
+                    let [a, b] = [t[k], t[(k + 1) % 3]]
+                        .map(|v| at(&mesh.vertices.get(v as usize).copied().unwrap_or(centre)));
+                    PathElement::new(vec![a, b], grey)
+                })
+            }))
+            .map_err(e)?;
+    }
+    chart
+        .draw_series(
+            points
+                .iter()
+                .zip(waypoints)
+                .map(|(p, w)| Circle::new(at(p), 2, class_color(w.segment).filled())),
+        )
+        .map_err(e)?;
+    Ok(())
+}
+
+/// Each waypoint coloured by its segment class: seen along the path's axis of least extent
+/// (on a flat part, from above), and in 3D over the mesh when one is given.
+pub fn segments(
+    file: &Path,
+    title: &str,
+    waypoints: &[Waypoint],
+    mesh: Option<&Mesh>,
+) -> Result<(), PlotError> {
+    render(
+        file,
+        &Segments {
+            title,
+            waypoints,
+            mesh,
+        },
+    )
 }
 
 struct PredictionScatter<'a> {

@@ -146,8 +146,10 @@ fn segment_tags_an_untagged_path_and_simulate_segments_by_itself() {
     let corners: Vec<usize> = (0..rows.len())
         .filter(|&i| rows[i].ends_with(",corner"))
         .collect();
+    // Corners within 14 mm (7 waypoints) of the bend, give or take the 8 mm half-width of
+    // the direction estimate; the bend itself and its neighbours always.
     assert!(
-        !corners.is_empty() && corners.iter().all(|&i| i.abs_diff(100) <= 7),
+        (97..=103).all(|i| corners.contains(&i)) && corners.iter().all(|&i| i.abs_diff(100) <= 11),
         "{corners:?}"
     );
     let rules = write(dir.path(), "rules.json", RULES);

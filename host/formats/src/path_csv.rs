@@ -76,6 +76,17 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
     Ok(out)
 }
 
+/// The line (1-based) of a path CSV's text that holds waypoint `index`: the header and blank
+/// lines hold none.
+pub fn waypoint_line(text: &[u8], index: usize) -> u64 {
+    text.split(|&b| b == b'\n')
+        .zip(1u64..)
+        .skip(1)
+        .filter(|(line, _)| !line.trim_ascii().is_empty())
+        .nth(index)
+        .map_or(index as u64 + 2, |(_, number)| number)
+}
+
 fn same_names(names: &[&[u8]]) -> bool {
     names.len() == PATH_COLUMNS.len()
         && names

@@ -1,132 +1,66 @@
-//! SVD sliding-window segmentation (the paper's, docs/design.md), as one O(n) pass.
+//! Segmentation by the turn of the path over a window of arc length, as one O(n) pass.
 //!
-//! For every waypoint, the points of its stroke within ±`window`/2 of arc length are fitted by
-//! their principal line (the first singular vector of the centred points). The sum of squared
-//! distances to that line is the scatter matrix's trace minus its largest eigenvalue; the
-//! waypoint is `straight` when the RMS distance, √(residual / n), is below `threshold`, else
-//! `corner`. A majority vote over ±`vote_window`/2 of arc length then smooths the labels.
+//! **What a corner is.** A waypoint at arc length s of its stroke is a `corner` when the
+//! direction of travel at s − `window`/2 and at s + `window`/2 differ by `corner_turn` or more,
+//! else `straight`. Directions beyond a stroke's ends are taken at the ends. With the defaults
+//! (28 mm, 30°), a bend of 30° or more makes the waypoints within 14 mm of it corners, and an
+//! arc of radius R turns 28 mm / R over the window: arcs tighter than 53.5 mm radius are
+//! corners along their length and for 14 mm beyond each end, wider arcs are straight. The
+//! definition uses the path alone, so it holds for any turn, any sampling and any pose:
+//! [`corner_truth`] applies it exactly to a clean polyline, [`Segmenter`] estimates it from
+//! waypoints that may carry noise.
 //!
-//! Running sums of x and x xᵀ slide with the window, so each waypoint costs O(1) (one closed-form
-//! 3×3 eigenvalue), never an SVD from scratch. Windows are truncated at stroke ends (the
-//! reference pads with the edge value), and a stroke shorter than the window is one window.
+//! **The estimate.** Arc length is measured on the path smoothed by a moving average over
+//! `smoothing` of arc length, so that noise does not lengthen it. The direction at arc length c
+//! is the difference of the mean positions of the points in [c, c + `tangent`/2] and in
+//! [c − `tangent`/2, c), with c kept at least `tangent`/2 inside the stroke: averaging over
+//! `tangent` makes the estimate robust to noise of a millimetre at 2 mm spacing, and on an arc
+//! it is exactly the tangent at c. A majority vote over ±`vote_window`/2 of arc length then
+//! removes isolated labels. Every window slides with monotone pointers over running sums, so
+//! each point enters and leaves each window once.
 //!
-//! Units: metres. The defaults match the reference's 15-point window at 2 mm spacing (28 mm) and
-//! its residual bound of 0.001 mm² over 15 points, an RMS distance of 8.2 µm.
+//! Units: metres. Work in f64, relative to the stroke's first point. Windows never span two
+//! strokes, so the jump to the next stroke is no corner.
 
 use knack_core::{SegmentClass, Waypoint};
 use knack_formats::PlannedWaypoint;
 
-/// Segmentation settings, metres.
+/// Segmentation settings, metres and radians.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segmenter {
-    /// Arc length of the fitting window.
+    /// Arc length between the two directions compared.
     pub window: f64,
-    /// RMS distance from the principal line under which a window is straight.
-    pub threshold: f64,
+    /// Turn between them at or above which a waypoint is a corner, radians.
+    pub corner_turn: f64,
+    /// Arc length over which a direction is estimated.
+    pub tangent: f64,
+    /// Arc length of the moving average that arc length is measured on.
+    pub smoothing: f64,
     /// Arc length of the majority vote.
     pub vote_window: f64,
 }
 
+/// The default window: the reference's 15 points at 2 mm spacing.
+pub const WINDOW: f64 = 0.028;
+/// The default corner turn, 30 degrees.
+pub const CORNER_TURN: f64 = std::f64::consts::PI / 6.0;
+
 impl Default for Segmenter {
     fn default() -> Self {
         Self {
-            window: 0.028,
-            threshold: 8.2e-6,
-            vote_window: 0.028,
+            window: WINDOW,
+            corner_turn: CORNER_TURN,
+            tangent: 0.016,
+            smoothing: 0.012,
+            vote_window: WINDOW,
         }
     }
-}
-
-/// Running first and second moments of a set of points.
-#[derive(Clone, Copy, Default)]
-struct Moments {
-    n: f64,
-    sum: [f64; 3],
-    /// xx, yy, zz, xy, xz, yz
-    outer: [f64; 6],
-}
-
-impl Moments {
-    fn add(&mut self, p: &[f64; 3], sign: f64) {
-        let [x, y, z] = *p;
-        self.n += sign;
-        for (s, v) in self.sum.iter_mut().zip([x, y, z]) {
-            *s += sign * v;
-        }
-        for (o, v) in self
-            .outer
-            .iter_mut()
-            .zip([x * x, y * y, z * z, x * y, x * z, y * z])
-        {
-            *o += sign * v;
-        }
-    }
-
-    /// Scatter matrix of the points about their mean, [xx, yy, zz, xy, xz, yz].
-    fn scatter(&self) -> [f64; 6] {
-        let [sx, sy, sz] = self.sum;
-        let n = self.n.max(1.0);
-        let [xx, yy, zz, xy, xz, yz] = self.outer;
-        [
-            xx - sx * sx / n,
-            yy - sy * sy / n,
-            zz - sz * sz / n,
-            xy - sx * sy / n,
-            xz - sx * sz / n,
-            yz - sy * sz / n,
-        ]
-    }
-
-    /// True when the sum of squared distances of the points to their principal line, i.e. the
-    /// scatter's trace minus its largest eigenvalue λ1, is below `bound`.
-    ///
-    /// Decided without solving for λ1: with λ0 = trace − bound, the residual is below the bound
-    /// exactly when λ1 > λ0. Whenever λ0 > trace / 2 (which exceeds the middle eigenvalue), the
-    /// monic characteristic polynomial det(λ0 I − C) is negative between the middle and the
-    /// largest root and positive beyond it, so its sign decides. Otherwise (a window whose whole
-    /// spread is within twice the bound) λ1 is computed in closed form.
-    fn within(&self, bound: f64) -> bool {
-        if self.n < 2.5 {
-            return true;
-        }
-        let c = self.scatter();
-        let [a, b, d, e, f, g] = c;
-        let trace = a + b + d;
-        let l0 = trace - bound;
-        if l0 <= trace / 2.0 {
-            return trace - largest_eigenvalue(&c) < bound;
-        }
-        let (a, b, d) = (l0 - a, l0 - b, l0 - d);
-        let det = a * (b * d - g * g) - e * (e * d + g * f) - f * (e * g + b * f);
-        det < 0.0
-    }
-}
-
-/// Largest eigenvalue of a symmetric 3×3 matrix [xx, yy, zz, xy, xz, yz] (Smith's closed form).
-fn largest_eigenvalue(c: &[f64; 6]) -> f64 {
-    let [a, b, d, e, f, g] = *c;
-    let off = e * e + f * f + g * g;
-    let q = (a + b + d) / 3.0;
-    let p2 = (a - q).powi(2) + (b - q).powi(2) + (d - q).powi(2) + 2.0 * off;
-    if p2 <= 1e-300 {
-        return q;
-    }
-    let p = libm::sqrt(p2 / 6.0);
-    let (ba, bb, bd) = ((a - q) / p, (b - q) / p, (d - q) / p);
-    let (be, bf, bg) = (e / p, f / p, g / p);
-    let det = ba * (bb * bd - bg * bg) - be * (be * bd - bg * bf) + bf * (be * bg - bb * bf);
-    let phi = libm::acos((det / 2.0).clamp(-1.0, 1.0)) / 3.0;
-    q + 2.0 * p * libm::cos(phi)
 }
 
 impl Segmenter {
     /// The planned waypoints with their classes decided by segmentation.
     pub fn tag(&self, planned: &[PlannedWaypoint]) -> Vec<Waypoint> {
-        let points: Vec<[f64; 3]> = planned
-            .iter()
-            .map(|w| w.position.map(f64::from).into())
-            .collect();
-        let strokes: Vec<u16> = planned.iter().map(|w| w.stroke).collect();
+        let (points, strokes) = points_and_strokes(planned);
         let classes = self.segment(&points, &strokes);
         planned
             .iter()
@@ -146,107 +80,275 @@ impl Segmenter {
 
     /// Classes for `points` (metres), strokes given per point; strokes are contiguous runs.
     pub fn segment(&self, points: &[[f64; 3]], strokes: &[u16]) -> Vec<SegmentClass> {
-        let mut out = Vec::with_capacity(points.len());
-        let mut start = 0;
-        while start < points.len() {
-            let id = strokes.get(start);
-            let len = strokes
-                .get(start..)
-                .map_or(0, |s| s.iter().take_while(|s| Some(*s) == id).count())
-                .max(1);
-            let end = (start + len).min(points.len());
-            out.extend(self.segment_stroke(points.get(start..end).unwrap_or(&[])));
-            start = end;
-        }
-        out
+        per_stroke(points, strokes, |stroke| self.segment_stroke(stroke))
     }
 
     fn segment_stroke(&self, points: &[[f64; 3]]) -> Vec<SegmentClass> {
-        let Some(origin) = points.first().copied() else {
-            return Vec::new();
-        };
-        // Relative to the stroke's first point: keeps the moments' cancellation small.
-        let local: Vec<[f64; 3]> = points
-            .iter()
-            .map(|p| [p[0] - origin[0], p[1] - origin[1], p[2] - origin[2]])
-            .collect();
-        let arc = arc_lengths(&local);
-        let straight: Vec<bool> = sliding(&arc, self.window, |lo, hi, m: &mut Moments, add| {
-            for p in local.get(lo..hi).unwrap_or(&[]) {
-                m.add(p, if add { 1.0 } else { -1.0 });
-            }
-        })
-        .into_iter()
-        .map(|m| m.within(self.threshold * self.threshold * m.n))
-        .collect();
-        sliding(
-            &arc,
-            self.vote_window,
-            |lo, hi, votes: &mut (i64, i64), add| {
-                for s in straight.get(lo..hi).unwrap_or(&[]) {
-                    let d = if add { 1 } else { -1 };
-                    if *s {
-                        votes.0 += d
-                    } else {
-                        votes.1 += d
-                    }
-                }
-            },
-        )
-        .into_iter()
-        .map(|(s, c)| {
-            if s >= c {
-                SegmentClass::Straight
-            } else {
-                SegmentClass::Corner
-            }
-        })
-        .collect()
+        let local = relative_to_first(points);
+        let raw = arc_lengths(&local);
+        let smooth = moving_average(&local, &raw, self.smoothing);
+        let arc = arc_lengths(&smooth);
+        let turned = self.turns(&local, &arc);
+        vote(&arc, &turned, self.vote_window)
+    }
+
+    /// Per point, whether the estimated turn over the window reaches the corner turn.
+    fn turns(&self, points: &[[f64; 3]], arc: &[f64]) -> Vec<bool> {
+        let length = arc.last().copied().unwrap_or(0.0);
+        let half = self.tangent / 2.0;
+        let reach = self.window / 2.0;
+        let centre = |c: f64| c.clamp(0.0, length);
+        let mut before = Direction::new(points, arc, half);
+        let mut after = Direction::new(points, arc, half);
+        let turned = Turn::new(self.corner_turn);
+        arc.iter()
+            .map(|&s| {
+                let a = before.at(centre(s - reach));
+                let b = after.at(centre(s + reach));
+                turned.reaches(a, b)
+            })
+            .collect()
     }
 }
 
-fn arc_lengths(points: &[[f64; 3]]) -> Vec<f64> {
+/// Whether two directions differ by a turn or more, decided without roots or divisions.
+struct Turn {
+    cos: f64,
+}
+
+impl Turn {
+    fn new(turn: f64) -> Self {
+        Self { cos: turn.cos() }
+    }
+
+    /// The angle between `a` and `b` is at least the turn; `false` when either has no length.
+    fn reaches(&self, a: [f64; 3], b: [f64; 3]) -> bool {
+        let (aa, bb, ab) = (dot(a, a), dot(b, b), dot(a, b));
+        if aa <= 1e-24 || bb <= 1e-24 {
+            return false;
+        }
+        // cos(angle) = ab / √(aa bb) ≤ cos(turn), squared with the signs kept.
+        let lhs = ab * ab.abs();
+        let rhs = self.cos * self.cos.abs() * aa * bb;
+        lhs <= rhs
+    }
+}
+
+/// The direction of travel estimated at arc lengths that never decrease between calls.
+struct Direction<'a> {
+    points: &'a [[f64; 3]],
+    back: RangeMean<'a>,
+    ahead: RangeMean<'a>,
+    half: f64,
+}
+
+impl<'a> Direction<'a> {
+    fn new(points: &'a [[f64; 3]], arc: &'a [f64], half: f64) -> Self {
+        Self {
+            points,
+            back: RangeMean::new(points, arc),
+            ahead: RangeMean::new(points, arc),
+            half,
+        }
+    }
+
+    /// Mean position of [c, c + half] minus that of [c − half, c), times a positive factor
+    /// (both counts: no division).
+    fn at(&mut self, c: f64) -> [f64; 3] {
+        let (before, nb) = match self.back.over(c - self.half, c) {
+            (_, 0) => (self.point(self.back.hi.saturating_sub(1)), 1.0),
+            (sum, n) => (sum, n as f64),
+        };
+        let (after, na) = match self.ahead.over(c, c + self.half * (1.0 + 1e-9)) {
+            (_, 0) => (self.point(self.ahead.lo), 1.0),
+            (sum, n) => (sum, n as f64),
+        };
+        std::array::from_fn(|k| after[k] * nb - before[k] * na)
+    }
+
+    fn point(&self, i: usize) -> [f64; 3] {
+        let last = self.points.len().saturating_sub(1);
+        self.points.get(i.min(last)).copied().unwrap_or([0.0; 3])
+    }
+}
+
+/// The mean of the points whose arc length lies in a range whose ends never decrease.
+struct RangeMean<'a> {
+    points: &'a [[f64; 3]],
+    arc: &'a [f64],
+    lo: usize,
+    hi: usize,
+    sum: [f64; 3],
+}
+
+impl<'a> RangeMean<'a> {
+    fn new(points: &'a [[f64; 3]], arc: &'a [f64]) -> Self {
+        Self {
+            points,
+            arc,
+            lo: 0,
+            hi: 0,
+            sum: [0.0; 3],
+        }
+    }
+
+    /// Sum and count of the points with arc ∈ [from, to).
+    fn over(&mut self, from: f64, to: f64) -> ([f64; 3], usize) {
+        while self.arc.get(self.hi).is_some_and(|&a| a < to) {
+            self.sum = add(self.sum, self.points[self.hi]);
+            self.hi += 1;
+        }
+        while self.lo < self.hi && self.arc.get(self.lo).is_some_and(|&a| a < from) {
+            self.sum = sub(self.sum, self.points[self.lo]);
+            self.lo += 1;
+        }
+        (self.sum, self.hi - self.lo)
+    }
+}
+
+/// The ground truth of a clean polyline: per point, whether the directions of the polyline's
+/// legs at arc length s ± `window`/2 (clamped to the stroke) differ by `corner_turn` or more.
+pub fn corner_truth(
+    points: &[[f64; 3]],
+    strokes: &[u16],
+    window: f64,
+    corner_turn: f64,
+) -> Vec<SegmentClass> {
+    per_stroke(points, strokes, |stroke| {
+        let local = relative_to_first(stroke);
+        let arc = arc_lengths(&local);
+        let turned = Turn::new(corner_turn);
+        arc.iter()
+            .map(|&s| {
+                let a = leg_direction(&local, &arc, s - window / 2.0);
+                let b = leg_direction(&local, &arc, s + window / 2.0);
+                class_of(turned.reaches(a, b))
+            })
+            .collect()
+    })
+}
+
+/// Direction of the polyline leg that holds arc length `s` (its first or last leg beyond the
+/// ends; a vertex belongs to the leg after it).
+fn leg_direction(points: &[[f64; 3]], arc: &[f64], s: f64) -> [f64; 3] {
+    let legs = points.len().saturating_sub(1);
+    let after = arc.partition_point(|&a| a <= s).clamp(1, legs.max(1));
+    let mut i = after;
+    // Skip zero-length legs: look for the nearest leg that has a direction.
+    while i > 1 && arc[i] - arc[i - 1] <= 0.0 {
+        i -= 1;
+    }
+    match (points.get(i - 1), points.get(i)) {
+        (Some(a), Some(b)) => sub(*b, *a),
+        _ => [0.0; 3],
+    }
+}
+
+/// Positions (f64) and stroke ids of planned waypoints.
+pub fn points_and_strokes(planned: &[PlannedWaypoint]) -> (Vec<[f64; 3]>, Vec<u16>) {
+    planned
+        .iter()
+        .map(|w| -> ([f64; 3], u16) { (w.position.map(f64::from).into(), w.stroke) })
+        .unzip()
+}
+
+/// Runs `f` on each stroke (a contiguous run of one id) and joins the results.
+fn per_stroke<T>(
+    points: &[[f64; 3]],
+    strokes: &[u16],
+    mut f: impl FnMut(&[[f64; 3]]) -> Vec<T>,
+) -> Vec<T> {
+    let mut out = Vec::with_capacity(points.len());
+    let mut start = 0;
+    for len in stroke_lengths(strokes) {
+        let end = (start + len).min(points.len());
+        out.extend(f(points.get(start..end).unwrap_or(&[])));
+        start = end;
+    }
+    out
+}
+
+/// Lengths of the runs of equal stroke ids.
+pub(crate) fn stroke_lengths(strokes: &[u16]) -> Vec<usize> {
+    strokes.chunk_by(|a, b| a == b).map(<[u16]>::len).collect()
+}
+
+pub(crate) fn relative_to_first(points: &[[f64; 3]]) -> Vec<[f64; 3]> {
+    let origin = points.first().copied().unwrap_or([0.0; 3]);
+    points.iter().map(|p| sub(*p, origin)).collect()
+}
+
+pub(crate) fn arc_lengths(points: &[[f64; 3]]) -> Vec<f64> {
     let mut s = 0.0;
     let mut prev = points.first().copied().unwrap_or([0.0; 3]);
     points
         .iter()
         .map(|p| {
-            s += ((p[0] - prev[0]).powi(2) + (p[1] - prev[1]).powi(2) + (p[2] - prev[2]).powi(2))
-                .sqrt();
+            s += norm(sub(*p, prev));
             prev = *p;
             s
         })
         .collect()
 }
 
-/// For each point i, the accumulator over points with |arc − arc_i| <= width / 2, kept up to
-/// date by `update(lo, hi, acc, add)` as the window's ends move: each point enters and leaves
-/// once, so the pass is O(n).
-fn sliding<A: Copy + Default>(
-    arc: &[f64],
-    width: f64,
-    mut update: impl FnMut(usize, usize, &mut A, bool),
-) -> Vec<A> {
-    let half = width / 2.0;
-    let (mut lo, mut hi) = (0, 0);
-    let mut acc = A::default();
-    let mut out = Vec::with_capacity(arc.len());
-    for &s in arc {
-        let new_hi = hi
-            + arc.get(hi..).map_or(0, |rest| {
-                rest.iter().take_while(|&&a| a <= s + half).count()
-            });
-        update(hi, new_hi, &mut acc, true);
-        hi = new_hi;
-        let new_lo = lo
-            + arc
-                .get(lo..)
-                .map_or(0, |rest| rest.iter().take_while(|&&a| a < s - half).count());
-        update(lo, new_lo, &mut acc, false);
-        lo = new_lo;
-        out.push(acc);
+/// Each point replaced by the mean of the points within ±`width`/2 of its arc length.
+fn moving_average(points: &[[f64; 3]], arc: &[f64], width: f64) -> Vec<[f64; 3]> {
+    let mut mean = RangeMean::new(points, arc);
+    arc.iter()
+        .zip(points)
+        .map(
+            |(&s, p)| match mean.over(s - width / 2.0, s + width / 2.0 * (1.0 + 1e-9)) {
+                (_, 0) => *p,
+                (sum, n) => {
+                    let k = 1.0 / n as f64;
+                    sum.map(|v| v * k)
+                }
+            },
+        )
+        .collect()
+}
+
+/// Majority vote over ±`width`/2 of arc length; a tie counts as straight.
+fn vote(arc: &[f64], corner: &[bool], width: f64) -> Vec<SegmentClass> {
+    let (mut lo, mut hi, mut net) = (0, 0, 0i64);
+    let weight = |c: bool| if c { 1 } else { -1 };
+    arc.iter()
+        .map(|&s| {
+            while arc.get(hi).is_some_and(|&a| a <= s + width / 2.0) {
+                net += weight(corner[hi]);
+                hi += 1;
+            }
+            while arc.get(lo).is_some_and(|&a| a < s - width / 2.0) {
+                net -= weight(corner[lo]);
+                lo += 1;
+            }
+            class_of(net > 0)
+        })
+        .collect()
+}
+
+fn class_of(corner: bool) -> SegmentClass {
+    if corner {
+        SegmentClass::Corner
+    } else {
+        SegmentClass::Straight
     }
-    out
+}
+
+fn add(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
 }
 
 #[cfg(test)]
@@ -254,95 +356,107 @@ mod tests {
     use super::*;
     use SegmentClass::{Corner, Straight};
 
-    fn l_shape(arm: usize) -> Vec<[f64; 3]> {
+    /// Two legs of `arm` points at 2 mm, the second turned by `turn` radians in the plane.
+    fn bend(arm: usize, turn: f64) -> Vec<[f64; 3]> {
+        let corner = [arm as f64 * 0.002, 0.0, 0.0];
         (0..=2 * arm)
             .map(|i| {
                 if i <= arm {
                     [i as f64 * 0.002, 0.0, 0.0]
                 } else {
-                    [arm as f64 * 0.002, (i - arm) as f64 * 0.002, 0.0]
+                    let d = (i - arm) as f64 * 0.002;
+                    [corner[0] + d * turn.cos(), d * turn.sin(), 0.0]
                 }
             })
             .collect()
     }
 
     #[test]
-    fn a_line_is_straight_and_an_l_has_one_corner_at_its_bend() {
-        let points = l_shape(100);
+    fn an_l_has_corners_within_half_a_window_of_its_bend_only() {
+        let points = bend(100, std::f64::consts::FRAC_PI_2);
         let classes = Segmenter::default().segment(&points, &vec![0; points.len()]);
         let corners: Vec<usize> = (0..points.len())
             .filter(|&i| classes[i] == Corner)
             .collect();
-        assert!(!corners.is_empty());
-        assert!(corners.iter().all(|&i| i.abs_diff(100) <= 7), "{corners:?}");
-        assert!(classes[..90]
-            .iter()
-            .chain(&classes[111..])
-            .all(|&c| c == Straight));
+        // 14 mm each side is 7 waypoints; the estimate may differ by the tangent's half width.
+        assert!(
+            corners.iter().all(|&i| i.abs_diff(100) <= 11),
+            "{corners:?}"
+        );
+        assert!((94..=106).all(|i| classes[i] == Corner), "{corners:?}");
     }
 
     #[test]
-    fn an_arc_is_a_corner() {
-        let points: Vec<[f64; 3]> = (0..200)
-            .map(|i| {
-                let a = i as f64 * 0.002 / 0.3;
-                [0.3 * a.sin(), 0.3 - 0.3 * a.cos(), 0.1]
-            })
-            .collect();
-        let classes = Segmenter::default().segment(&points, &vec![4; points.len()]);
-        assert!(classes.iter().all(|&c| c == Corner));
+    fn bends_are_corners_from_the_corner_turn_up_to_a_full_reversal() {
+        // Invariant: the waypoint at the bend is a corner exactly when the turn reaches 30°,
+        // for every turn up to 180° (the second leg back along the first).
+        for degrees in (0..=180).step_by(5) {
+            let turn = f64::from(degrees).to_radians();
+            let points = bend(60, turn);
+            let truth = corner_truth(&points, &vec![0; points.len()], WINDOW, CORNER_TURN);
+            let got = Segmenter::default().segment(&points, &vec![0; points.len()]);
+            let expected = if degrees >= 35 {
+                Corner
+            } else if degrees <= 25 {
+                Straight
+            } else {
+                continue;
+            };
+            assert_eq!(truth[60], expected, "truth at {degrees}°");
+            assert_eq!(got[60], expected, "estimate at {degrees}°");
+            assert!(
+                got[..40].iter().chain(&got[81..]).all(|&c| c == Straight),
+                "{degrees}°"
+            );
+        }
+    }
+
+    #[test]
+    fn tight_arcs_are_corners_and_wide_arcs_straight() {
+        // Invariant: inside an arc (the window within the stroke), the estimate and the truth
+        // both say corner below 53.5 mm radius and straight above it.
+        let arc = |radius: f64| -> Vec<[f64; 3]> {
+            let n = (0.2f64.max(1.5 * radius) / 0.002).ceil() as usize;
+            (0..=n)
+                .map(|i| {
+                    let a = i as f64 * 0.002 / radius;
+                    [radius * a.sin(), radius - radius * a.cos(), 0.1]
+                })
+                .collect()
+        };
+        for (radius, expected) in [
+            (0.002, Corner),
+            (0.01, Corner),
+            (0.04, Corner),
+            (0.07, Straight),
+            (1.0, Straight),
+        ] {
+            let points = arc(radius);
+            let strokes = vec![4; points.len()];
+            let classes = Segmenter::default().segment(&points, &strokes);
+            let truth = corner_truth(&points, &strokes, WINDOW, CORNER_TURN);
+            let interior = 7..points.len() - 7;
+            assert!(
+                classes[interior.clone()].iter().all(|&c| c == expected),
+                "radius {radius}"
+            );
+            assert!(
+                truth[interior].iter().all(|&c| c == expected),
+                "truth, radius {radius}"
+            );
+        }
     }
 
     #[test]
     fn strokes_are_segmented_apart_and_short_ones_work() {
         let mut points: Vec<[f64; 3]> = (0..50).map(|i| [i as f64 * 0.002, 0.0, 0.0]).collect();
         points.extend((0..3).map(|i| [0.5 + i as f64 * 0.002, 0.5, 0.0]));
+        points.push([0.7, 0.7, 0.0]);
         let mut strokes = vec![0; 50];
-        strokes.extend([1, 1, 1]);
+        strokes.extend([1, 1, 1, 2]);
         let classes = Segmenter::default().segment(&points, &strokes);
-        assert_eq!(classes.len(), 53);
+        assert_eq!(classes.len(), 54);
         // The jump between strokes is no corner: windows never span two strokes.
         assert!(classes.iter().all(|&c| c == Straight), "{classes:?}");
-    }
-
-    #[test]
-    fn the_sign_test_decides_as_the_eigenvalue_does() {
-        let mut seed = 12345u64;
-        let mut next = move || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let mut decided = [0, 0];
-        for case in 0..20_000 {
-            // Points near a line with a random amount of scatter around it.
-            let spread = 10f64.powf(-7.0 + 4.0 * (next() + 0.5));
-            let dir = [next(), next(), next()];
-            let mut m = Moments::default();
-            for i in 0..15 {
-                let t = i as f64 * 0.002;
-                let p = [
-                    dir[0] * t + spread * next(),
-                    dir[1] * t + spread * next(),
-                    dir[2] * t + spread * next(),
-                ];
-                m.add(&p, 1.0);
-            }
-            let bound = 15.0 * 8.2e-6f64.powi(2);
-            let c = m.scatter();
-            let exact = c[0] + c[1] + c[2] - largest_eigenvalue(&c) < bound;
-            assert_eq!(m.within(bound), exact, "case {case}: spread {spread}");
-            decided[usize::from(exact)] += 1;
-        }
-        assert!(decided[0] > 1000 && decided[1] > 1000, "{decided:?}");
-    }
-
-    #[test]
-    fn eigenvalue_matches_a_known_matrix() {
-        // diag(3, 1, 2) rotated is still {3, 2, 1}.
-        assert!((largest_eigenvalue(&[3.0, 1.0, 2.0, 0.0, 0.0, 0.0]) - 3.0).abs() < 1e-12);
-        // [[2,1,0],[1,2,0],[0,0,1]] has eigenvalues 3, 1, 1.
-        assert!((largest_eigenvalue(&[2.0, 2.0, 1.0, 1.0, 0.0, 0.0]) - 3.0).abs() < 1e-12);
     }
 }

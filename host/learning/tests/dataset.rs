@@ -6,9 +6,9 @@ use knack_learning::features::FEATURES;
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzReader;
 
-fn run(threads: usize, dir: &std::path::Path) {
+fn run(family: Family, threads: usize, dir: &std::path::Path) {
     let spec = Spec {
-        family: Family::Lshape,
+        family,
         count: 30,
         seed: 11,
         demos_per_object: 3,
@@ -20,18 +20,32 @@ fn run(threads: usize, dir: &std::path::Path) {
     pool.install(|| generate(&spec, dir, &|_| {})).unwrap();
 }
 
-#[test]
-fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
+/// Invariant: the four files are the same bytes whatever the thread count.
+fn same_for_one_and_two_threads(family: Family) -> tempfile::TempDir {
     let (a, b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    run(1, a.path());
-    run(2, b.path());
+    run(family, 1, a.path());
+    run(family, 2, b.path());
     for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
         let (x, y) = (
             std::fs::read(a.path().join(name)).unwrap(),
             std::fs::read(b.path().join(name)).unwrap(),
         );
-        assert!(x == y, "{name} differs between 1 and 2 threads");
+        assert!(x == y, "{family}: {name} differs between 1 and 2 threads");
     }
+    a
+}
+
+#[test]
+fn freeform_output_is_byte_identical_for_one_and_two_threads() {
+    let a = same_for_one_and_two_threads(Family::Freeform);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.path().join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["spec"]["family"], "freeform", "{manifest}");
+}
+
+#[test]
+fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
+    let a = same_for_one_and_two_threads(Family::Lshape);
     let mut npz = NpzReader::new(std::fs::File::open(a.path().join("train.npz")).unwrap()).unwrap();
     let features: Array2<f32> = npz.by_name("features").unwrap();
     let offsets: Array1<i64> = npz.by_name("offsets").unwrap();

@@ -1,17 +1,28 @@
-//! `knack generate`: a dataset of demonstrations simulated by knack.
+//! `knack generate`: a dataset of demonstrations simulated by knack, on workpieces of a family
+//! or on the user's own parts.
 
+use crate::args::LengthUnit;
 use anyhow::Result;
-use knack_geometry::Family;
-use knack_learning::dataset::{generate, Spec};
+use knack_geometry::{Family, Units};
+use knack_learning::dataset::{generate, generate_from, read_parts, PartsSpec, Spec, Summary};
 use std::path::PathBuf;
 
 /// Generate a dataset: DIR/{train,val,test}.npz (split 80/10/10 by workpiece) and
 /// DIR/manifest.json. Byte-identical for any thread count.
 #[derive(clap::Args)]
+#[command(group(clap::ArgGroup::new("workpieces").required(true).args(["family", "from"])))]
 pub struct Args {
-    /// Workpiece family: lshape, window, ushape or tshape.
+    /// Workpiece family: lshape, window, ushape, tshape or freeform.
     #[arg(long)]
-    family: Family,
+    family: Option<Family>,
+    /// Folder of your own parts: NAME.obj or NAME.stl with its path NAME.csv beside it, or
+    /// subfolders NAME/ holding part.obj or part.stl and path.csv. Object i is part i mod parts.
+    #[arg(long, value_name = "DIR")]
+    from: Option<PathBuf>,
+    /// Unit of --from's path positions: m or mm [default: m; a path over 50 m across or beyond
+    /// ±1000 m looks like millimetres and is refused until its unit is given].
+    #[arg(long, value_enum, value_name = "UNIT", conflicts_with = "family")]
+    units: Option<LengthUnit>,
     /// Demonstrations in all.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     count: u64,
@@ -27,18 +38,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let spec = Spec {
-        family: args.family,
-        count: args.count as usize,
-        seed: args.seed,
-        demos_per_object: args.demos_per_object as usize,
-    };
-    let bar = crate::progress::bar(args.count, "demonstrations");
     let started = std::time::Instant::now();
-    let summary = generate(&spec, &args.out, &|n| bar.inc(n))?;
-    bar.finish_and_clear();
+    let (summary, source) = match (&args.family, &args.from) {
+        (Some(family), _) => (on_family(&args, *family)?, String::new()),
+        (None, Some(folder)) => on_parts(&args, folder)?,
+        (None, None) => anyhow::bail!("give --family or --from"),
+    };
     eprintln!(
-        "generate: {} demonstrations ({} / {} / {}) of {} workpieces in {:.1} s, longest {} steps -> {}",
+        "generate: {} demonstrations ({} / {} / {}) of {} workpieces{source} in {:.1} s, longest {} steps -> {}",
         args.count,
         summary.samples[0],
         summary.samples[1],
@@ -49,4 +56,36 @@ pub fn run(args: Args) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+fn on_family(args: &Args, family: Family) -> Result<Summary> {
+    let spec = Spec {
+        family,
+        count: args.count as usize,
+        seed: args.seed,
+        demos_per_object: args.demos_per_object as usize,
+    };
+    let bar = crate::progress::bar(args.count, "demonstrations");
+    let summary = generate(&spec, &args.out, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
+    Ok(summary)
+}
+
+/// The data set on the parts in `folder`, and how the summary line names them.
+fn on_parts(args: &Args, folder: &std::path::Path) -> Result<(Summary, String)> {
+    let parts = read_parts(folder, args.units.map(Units::from))?;
+    for notice in parts.parts.iter().flat_map(|p| &p.notices) {
+        eprintln!("generate: notice: {notice}");
+    }
+    let spec = PartsSpec {
+        parts: &parts,
+        count: args.count as usize,
+        seed: args.seed,
+        demos_per_object: args.demos_per_object as usize,
+    };
+    let bar = crate::progress::bar(args.count, "demonstrations");
+    let summary = generate_from(&spec, &args.out, &|n| bar.inc(n))?;
+    bar.finish_and_clear();
+    let source = format!(" ({} parts from {})", parts.parts.len(), folder.display());
+    Ok((summary, source))
 }

@@ -1,6 +1,6 @@
 //! `knack host`: the host process of the live system.
 
-use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg};
+use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg, UnitsArg};
 use anyhow::Result;
 use knack_core::RuleSet;
 use knack_formats::{
@@ -18,10 +18,12 @@ pub struct Args {
     model: ModelArg,
     #[command(flatten)]
     demonstration: DemonstrationArgs,
-    /// Path CSV to run (x,y,z,qw,qx,qy,qz,stroke[,segment]); segmented when it has no
-    /// `segment` column.
+    /// Path CSV to run (x,y,z,qw,qx,qy,qz,stroke[,segment]; metres, or see --units);
+    /// segmented, after resampling to 2 mm, when it has no `segment` column.
     #[arg(long, value_name = "PATH.csv")]
     path: PathBuf,
+    #[command(flatten)]
+    units: UnitsArg,
     /// Bus name shared with the controller (1 to 40 of [A-Za-z0-9_-]).
     #[arg(long, value_name = "NAME")]
     service: String,
@@ -49,7 +51,7 @@ pub fn run(args: Args) -> Result<()> {
         "host: inferred {}",
         rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
     );
-    let (waypoints, _) = crate::args::tagged_path(&args.path)?;
+    let (waypoints, _) = crate::args::tagged_path(&args.path, args.units, "host")?;
     let update = match (args.update_after, &args.rules) {
         (Some(after), Some(file)) => Some((Duration::from_secs_f64(after), read_rules_json(file)?)),
         _ => None,

@@ -1,6 +1,6 @@
 //! `knack simulate`: a path and rules through the controller, offline.
 
-use crate::args::{tagged_path, EveryArg, PlotArg};
+use crate::args::{tagged_path, EveryArg, PlotArg, UnitsArg};
 use crate::plot::{self, Trace};
 use anyhow::Result;
 use knack_core::{ControlParams, RuleSet};
@@ -12,10 +12,12 @@ use std::path::PathBuf;
 /// Run a path and rules through the controller; write the trajectory CSV.
 #[derive(clap::Args)]
 pub struct Args {
-    /// Path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]; metres); segmented when it has no
-    /// `segment` column.
+    /// Path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]; metres, or see --units); segmented,
+    /// after resampling to 2 mm, when it has no `segment` column.
     #[arg(long, value_name = "PATH.csv")]
     path: PathBuf,
+    #[command(flatten)]
+    units: UnitsArg,
     /// Rules JSON [default: no rules, the nominal run].
     #[arg(long, value_name = "RULES.json")]
     rules: Option<PathBuf>,
@@ -49,7 +51,7 @@ pub fn run(args: Args) -> Result<()> {
         (None, Some(_)) => None,
         (None, None) => Some(Destination::Stdout),
     };
-    let (_, path) = tagged_path(&args.path)?;
+    let (_, path) = tagged_path(&args.path, args.units, "simulate")?;
     let rules = match &args.rules {
         Some(file) => read_rules_json(file)?,
         None => RuleSet::empty(),

@@ -1,6 +1,8 @@
 //! `knack transfer`: a demonstration's rules injected into a new path.
 
-use crate::args::{print_json, tagged_path, DemonstrationArgs, EveryArg, ModelArg, PlotArg};
+use crate::args::{
+    print_json, tagged_path, DemonstrationArgs, EveryArg, ModelArg, PlotArg, UnitsArg,
+};
 use crate::plot::{self, Trace};
 use anyhow::Result;
 use knack_core::{ControlParams, RuleSet};
@@ -19,10 +21,12 @@ pub struct Args {
     model: ModelArg,
     #[command(flatten)]
     demonstration: DemonstrationArgs,
-    /// The new path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]); segmented when it has no
-    /// `segment` column.
+    /// The new path CSV (x,y,z,qw,qx,qy,qz,stroke[,segment]; metres, or see --units);
+    /// segmented, after resampling to 2 mm, when it has no `segment` column.
     #[arg(long, value_name = "NEW.csv")]
     path: PathBuf,
+    #[command(flatten)]
+    units: UnitsArg,
     /// The new workpiece's mesh (.obj or .stl). Read and checked; today's rules depend on the
     /// segment class alone, so it does not change the result.
     #[arg(long, value_name = "NEW.obj")]
@@ -61,7 +65,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(cad) = &args.cad {
         read_mesh(cad)?;
     }
-    let (_, path) = tagged_path(&args.path)?;
+    let (_, path) = tagged_path(&args.path, args.units, "transfer")?;
     let truth = args
         .true_rules
         .as_deref()

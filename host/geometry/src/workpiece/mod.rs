@@ -1,10 +1,13 @@
 //! Workpieces: real triangle meshes with their planned paths, drawn from seeded families.
 //!
-//! Every family is a rectilinear plan extruded to a height (see [`plan`]). Paths run over the
-//! top face at a standoff of 0.15 m, tool +Z pointing down at the surface and tool +X along the
-//! travel direction at the start of each stroke, waypoints at most 2 mm apart. The ground-truth
-//! class of a waypoint is `corner` when it lies within half a segmentation window (14 mm) of
-//! arc length from a bend of its stroke, else `straight`.
+//! The first four families are rectilinear plans extruded to a height (see [`plan`]). Their
+//! paths run over the top face at a standoff of 0.15 m, tool +Z pointing down at the surface
+//! and tool +X along the travel direction at the start of each stroke. `freeform` draws any
+//! turn, arcs, rasters and curved surfaces (see [`freeform`]). Waypoints are at most 2 mm
+//! apart. The ground-truth class of a waypoint is the definition of a corner (see
+//! [`crate::segment`]) applied exactly to its stroke: `corner` where the stroke's direction
+//! 14 mm before and 14 mm after differ by 30° or more. On the rectilinear families, that is
+//! within 14 mm of arc length of a bend.
 //!
 //! - `lshape`: a corner prism 40–80 mm square with its two arms extended by 100–500 mm; one to
 //!   three passes follow the L at offsets across the arm.
@@ -12,12 +15,15 @@
 //!   horizontal bars; one stroke around the frame, one along each bar through the crossings.
 //! - `ushape`, `tshape` (held out from training): a U of two arms on a base, one or two passes;
 //!   a T whose stem stroke turns onto the bar, and a stroke along the bar's other half.
+//! - `freeform`: polylines, arcs, rasters with hairpins on plates, and patterns on cylinders and
+//!   bent sheets with the tool following the surface normal.
 
+pub mod freeform;
 pub mod plan;
 
-use knack_core::{Quat, SegmentClass, Vec3};
+use crate::segment::{corner_truth, CORNER_TURN, WINDOW};
+use knack_core::{Quat, Vec3};
 use knack_formats::{Mesh, PlannedWaypoint};
-use nalgebra::{Matrix3, Rotation3};
 use plan::{extrude, Rect};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -26,8 +32,6 @@ use rand_chacha::ChaCha8Rng;
 pub const STANDOFF: f64 = 0.15;
 /// Largest waypoint spacing along a stroke, metres.
 pub const SPACING: f64 = 0.002;
-/// Half the default segmentation window: the reach of a bend's `corner` label, metres.
-pub const CORNER_REACH: f64 = 0.014;
 
 /// A workpiece family.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
@@ -37,15 +41,17 @@ pub enum Family {
     Window,
     Ushape,
     Tshape,
+    Freeform,
 }
 
 impl Family {
     /// Every family, in the order the docs list them.
-    pub const ALL: [Family; 4] = [
+    pub const ALL: [Family; 5] = [
         Family::Lshape,
         Family::Window,
         Family::Ushape,
         Family::Tshape,
+        Family::Freeform,
     ];
 
     /// The name on the command line and in manifests.
@@ -55,6 +61,7 @@ impl Family {
             Family::Window => "window",
             Family::Ushape => "ushape",
             Family::Tshape => "tshape",
+            Family::Freeform => "freeform",
         }
     }
 }
@@ -82,31 +89,62 @@ impl std::str::FromStr for Family {
     }
 }
 
-/// A workpiece: its mesh and its planned strokes (plan polylines over the top face).
+/// A workpiece: its mesh and its planned strokes.
 #[derive(Clone, Debug)]
 pub struct Workpiece {
     pub family: Family,
     pub mesh: Mesh,
-    /// Height of the top face, metres.
-    pub top: f64,
-    /// Each stroke as the corners of a polyline in the plan (x, y), metres.
-    pub strokes: Vec<Vec<[f64; 2]>>,
+    pub strokes: Vec<Stroke>,
+}
+
+/// One stroke: its waypoints (tool-centre position, metres, and tool orientation), at most
+/// [`SPACING`] apart.
+#[derive(Clone, Debug)]
+pub struct Stroke {
+    /// The shape kind: the family's name, or a freeform kind (`freeform::KINDS`).
+    pub kind: &'static str,
+    pub waypoints: Vec<([f64; 3], Quat)>,
 }
 
 /// The workpiece of `family` drawn with `seed`.
 pub fn workpiece(family: Family, seed: u64) -> Workpiece {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let (rects, strokes, top) = match family {
+    let rectilinear = match family {
         Family::Lshape => lshape(&mut rng),
         Family::Window => window(&mut rng),
         Family::Ushape => ushape(&mut rng),
         Family::Tshape => tshape(&mut rng),
+        Family::Freeform => {
+            let (mesh, strokes) = freeform::freeform(&mut rng);
+            return Workpiece {
+                family,
+                mesh,
+                strokes,
+            };
+        }
     };
+    let (rects, plans, top) = rectilinear;
     Workpiece {
         family,
         mesh: extrude(&rects, top),
-        top,
-        strokes,
+        strokes: plans
+            .iter()
+            .map(|corners| over_top(family.name(), corners, top))
+            .collect(),
+    }
+}
+
+/// A stroke along plan corners over a flat top at `top`, tool pointing down, +X along the
+/// first edge.
+fn over_top(kind: &'static str, corners: &[[f64; 2]], top: f64) -> Stroke {
+    let orientation = tool_orientation(corners);
+    let z = top + STANDOFF;
+    Stroke {
+        kind,
+        waypoints: sample(corners)
+            .into_iter()
+            .map(|p| ([p[0], p[1], z], orientation))
+            .collect(),
     }
 }
 
@@ -219,26 +257,28 @@ fn window(rng: &mut ChaCha8Rng) -> Drawn {
 impl Workpiece {
     /// The planned path with each waypoint's ground-truth class.
     pub fn path(&self) -> Vec<PlannedWaypoint> {
-        let z = self.top + STANDOFF;
         let mut out = Vec::new();
-        for (id, corners) in self.strokes.iter().enumerate() {
-            let orientation = tool_orientation(corners);
-            let (points, bends) = sample(corners);
-            for (p, s) in points {
-                let near_bend = bends.iter().any(|b| (s - b).abs() < CORNER_REACH);
+        for (id, stroke) in self.strokes.iter().enumerate() {
+            let points: Vec<[f64; 3]> = stroke.waypoints.iter().map(|w| w.0).collect();
+            let truth = corner_truth(&points, &vec![0; points.len()], WINDOW, CORNER_TURN);
+            for (&(p, orientation), class) in stroke.waypoints.iter().zip(truth) {
                 out.push(PlannedWaypoint {
-                    position: Vec3::new(p[0] as f32, p[1] as f32, z as f32),
+                    position: Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
                     orientation,
                     stroke: id as u16,
-                    segment: Some(if near_bend {
-                        SegmentClass::Corner
-                    } else {
-                        SegmentClass::Straight
-                    }),
+                    segment: Some(class),
                 });
             }
         }
         out
+    }
+
+    /// The shape kind of each waypoint of [`Workpiece::path`].
+    pub fn kinds(&self) -> Vec<&'static str> {
+        self.strokes
+            .iter()
+            .flat_map(|s| std::iter::repeat_n(s.kind, s.waypoints.len()))
+            .collect()
     }
 }
 
@@ -249,38 +289,42 @@ fn tool_orientation(corners: &[[f64; 2]]) -> Quat {
         _ => (&[0.0, 0.0], &[1.0, 0.0]),
     };
     let d = nalgebra::Vector2::new(b[0] - a[0], b[1] - a[1]).normalize();
-    let x = Vec3::new(d.x as f32, d.y as f32, 0.0);
-    let z = Vec3::new(0.0, 0.0, -1.0);
-    let y = z.cross(&x);
-    Quat::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[
-        x, y, z,
-    ])))
+    freeform::tool_facing([0.0, 0.0, 1.0], [d.x, d.y, 0.0])
 }
 
-/// Points at most [`SPACING`] apart along a polyline, with their arc length, and the arc length
-/// of each interior corner (the bends).
-fn sample(corners: &[[f64; 2]]) -> (Vec<([f64; 2], f64)>, Vec<f64>) {
+/// Points at most [`SPACING`] apart along a polyline, its corners kept.
+fn sample(corners: &[[f64; 2]]) -> Vec<[f64; 2]> {
     let mut points = Vec::new();
-    let mut bends = Vec::new();
-    let mut s = 0.0;
-    for (k, pair) in corners.windows(2).enumerate() {
+    for pair in corners.windows(2) {
         let [a, b] = [pair[0], pair[1]];
         let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
         let n = (len / SPACING).ceil().max(1.0) as usize;
-        if k > 0 {
-            bends.push(s);
-        }
         for i in 0..n {
             let t = i as f64 / n as f64;
-            points.push((
-                [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t],
-                s + len * t,
-            ));
+            points.push([a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t]);
         }
-        s += len;
     }
-    if let Some(last) = corners.last() {
-        points.push((*last, s));
-    }
-    (points, bends)
+    points.extend(corners.last());
+    points
+}
+
+/// `path` with independent Gaussian noise of standard deviation `sigma` metres added to every
+/// coordinate of every waypoint (seeded), classes kept: a path as a scan or a recording gives
+/// it.
+pub fn with_noise(path: &[PlannedWaypoint], sigma: f64, seed: u64) -> Vec<PlannedWaypoint> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut gaussian = move || {
+        // Box–Muller: two uniforms to one standard normal.
+        let u: f64 = 1.0 - rng.random::<f64>();
+        let v: f64 = rng.random();
+        (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos()
+    };
+    path.iter()
+        .map(|w| PlannedWaypoint {
+            position: w
+                .position
+                .map(|x| (f64::from(x) + sigma * gaussian()) as f32),
+            ..*w
+        })
+        .collect()
 }

@@ -1,16 +1,18 @@
-//! Dataset generation: random workpieces of a family, random rules, segment tags from the
-//! segmentation, demonstrations simulated by knack-core, features, point clouds and labels,
-//! split 80/10/10 by object. Written as one `.npz` per split plus `manifest.json`
-//! (docs/formats.md).
+//! Dataset generation: random workpieces of a family, or the user's own parts ([`parts`]),
+//! random rules, segment tags from the segmentation, demonstrations simulated by knack-core,
+//! features, point clouds and labels, split 80/10/10 by object. Written as one `.npz` per split
+//! plus `manifest.json` (docs/formats.md).
 //!
 //! Each object's work depends only on (seed, object index). Objects are made in parallel, a
 //! batch at a time, and written in split order as each batch completes, so the files are
 //! byte-identical for any thread count and memory does not grow with the count.
 
+pub mod parts;
 mod read;
 mod rules;
 mod write;
 
+pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
 pub use rules::draw_rules;
 pub use write::{Summary, ARRAYS};
@@ -20,12 +22,13 @@ use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Sample;
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
 use knack_live::simulate::{simulate, SimulateError};
+use knack_live::HostPath;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 2;
+pub const GENERATOR_VERSION: u32 = 3;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -39,13 +42,58 @@ pub struct Spec {
 impl Spec {
     /// Workpieces the dataset draws.
     pub fn objects(&self) -> usize {
-        self.count.div_ceil(self.demos_per_object.max(1))
+        objects_for(self.count, self.demos_per_object)
     }
 
     /// Demonstrations on object `index`.
     pub fn demos_on(&self, index: usize) -> usize {
-        self.demos_per_object
-            .min(self.count.saturating_sub(index * self.demos_per_object))
+        demos_on(self.count, self.demos_per_object, index)
+    }
+}
+
+/// Objects that `count` demonstrations at `per` an object make.
+fn objects_for(count: usize, per: usize) -> usize {
+    count.div_ceil(per.max(1))
+}
+
+/// Demonstrations on object `index` when `count` are spread `per` an object.
+fn demos_on(count: usize, per: usize, index: usize) -> usize {
+    per.min(count.saturating_sub(index * per))
+}
+
+/// What the writer needs of a dataset to draw: its objects, each one, and what the manifest
+/// says of where they came from. Every object depends only on the dataset and its index.
+pub(crate) trait Draw: Sync {
+    fn objects(&self) -> usize;
+    fn demos_on(&self, index: usize) -> usize;
+    fn seed(&self) -> u64;
+    fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError>;
+    /// The manifest's `spec`, and any keys it adds (each object's part, for user parts), given
+    /// the object indices of each split.
+    fn describe(&self, splits: &[Vec<usize>; 3]) -> serde_json::Map<String, serde_json::Value>;
+}
+
+impl Draw for Spec {
+    fn objects(&self) -> usize {
+        Spec::objects(self)
+    }
+
+    fn demos_on(&self, index: usize) -> usize {
+        Spec::demos_on(self, index)
+    }
+
+    fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
+        object(self, index, cloud)
+    }
+
+    fn describe(&self, _: &[Vec<usize>; 3]) -> serde_json::Map<String, serde_json::Value> {
+        let mut keys = serde_json::Map::new();
+        keys.insert("spec".into(), serde_json::json!(self));
+        keys
     }
 }
 
@@ -79,6 +127,17 @@ pub enum DatasetError {
         count: usize,
         per: usize,
         objects: usize,
+    },
+    #[error(
+        "{count} demonstrations at {per} per object make {objects} object(s) for {parts} parts; \
+         each part needs one at least: raise --count to {} or lower --demos-per-object",
+        .parts * .per
+    )]
+    FewerObjectsThanParts {
+        count: usize,
+        per: usize,
+        objects: usize,
+        parts: usize,
     },
 }
 
@@ -120,19 +179,33 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let tagged = Segmenter::default().tag(&part.path());
     let path = knack_live::host_path(&tagged).map_err(|e| fail(e.to_string()))?;
     let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
-    let mut rng = ChaCha8Rng::seed_from_u64(mix(spec.seed, index, 2));
-    let demos = (0..spec.demos_on(index))
+    let demos = demos(&path, spec.demos_on(index), mix(spec.seed, index, 2), index)?;
+    Ok(Object { cloud, demos })
+}
+
+/// `count` demonstrations on `path` of object `index`, each with rules drawn from `seed`'s
+/// generator in turn.
+fn demos(
+    path: &HostPath,
+    count: usize,
+    seed: u64,
+    index: usize,
+) -> Result<Vec<Demo>, DatasetError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..count)
         .map(|_| {
             let rules = draw_rules(&mut rng);
-            let set = RuleSet::new(&rules).map_err(|e| fail(e.to_string()))?;
-            let samples = demonstrate(&*path, &set)?;
+            let set = RuleSet::new(&rules).map_err(|e| DatasetError::Object {
+                object: index,
+                what: e.to_string(),
+            })?;
+            let samples = demonstrate(path, &set)?;
             Ok(Demo {
                 features: features(&samples),
                 rules,
             })
         })
-        .collect::<Result<Vec<_>, DatasetError>>()?;
-    Ok(Object { cloud, demos })
+        .collect()
 }
 
 /// Generates the dataset into `out`; `progress` hears of each object's demonstrations as they

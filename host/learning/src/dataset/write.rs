@@ -4,7 +4,7 @@
 //! parallel, collected in order) and appended, so memory holds one batch, not the dataset.
 //! Everything is written into a temporary folder inside `out` and moved into place at the end.
 
-use super::{object, split, DatasetError, Object, Spec, GENERATOR_VERSION};
+use super::{split, DatasetError, Draw, Object, GENERATOR_VERSION};
 use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
 use crate::labels::{class_index, class_names};
 use knack_formats::npz::{ArrayId, NpzStream};
@@ -163,8 +163,8 @@ impl Drop for TempDir {
     }
 }
 
-pub fn write_dataset(
-    spec: &Spec,
+pub(crate) fn write_dataset(
+    draw: &impl Draw,
     cloud: &CloudSpec,
     out: &Path,
     progress: &(dyn Fn(u64) + Sync),
@@ -181,7 +181,8 @@ pub fn write_dataset(
     };
     let mut shapes = serde_json::Map::new();
     let mut stats = None;
-    for (k, ids) in split(spec.objects(), spec.seed).iter().enumerate() {
+    let splits = split(draw.objects(), draw.seed());
+    for (k, ids) in splits.iter().enumerate() {
         let mut w = SplitWriter::new(&tmp.0, cloud)?;
         let file = tmp.0.join(format!("{}.npz", names[k]));
         let io = |e| FileError::io(&file, e);
@@ -189,8 +190,8 @@ pub fn write_dataset(
             let made: Vec<Object> = batch
                 .par_iter()
                 .map(|&i| {
-                    let o = object(spec, i, cloud);
-                    progress(spec.demos_on(i) as u64);
+                    let o = draw.object(i, cloud);
+                    progress(draw.demos_on(i) as u64);
                     o
                 })
                 .collect::<Result<_, _>>()?;
@@ -210,11 +211,10 @@ pub fn write_dataset(
         w.npz.finish(f).map_err(io)?.sync_all().map_err(io)?;
     }
     let (mean, std) = stats.unwrap_or(([0.0; 4], [1.0; 4]));
-    let manifest = json!({
+    let mut manifest = json!({
         "generator": "knack generate",
         "generator_version": GENERATOR_VERSION,
         "knack_version": env!("CARGO_PKG_VERSION"),
-        "spec": spec,
         "control": format!("{:?}", knack_core::ControlParams::default()),
         "segmentation": format!("{:?}", Segmenter::default()),
         "sample_spacing_m": SAMPLE_SPACING,
@@ -227,6 +227,9 @@ pub fn write_dataset(
         "shapes": shapes,
         "summary": summary,
     });
+    if let Some(keys) = manifest.as_object_mut() {
+        keys.extend(draw.describe(&splits));
+    }
     let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
     let manifest_file = tmp.0.join("manifest.json");
     std::fs::write(&manifest_file, text).map_err(|e| FileError::io(&manifest_file, e))?;
