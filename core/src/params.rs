@@ -4,6 +4,7 @@
 /// The tool modelled as a rigid body.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct RigidBody {
     /// Mass, kg.
     pub mass: f32,
@@ -29,7 +30,7 @@ impl Default for RigidBody {
 /// Everything the controller needs besides the path and the rules.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
-#[cfg_attr(feature = "serde", serde(default))]
+#[cfg_attr(feature = "serde", serde(default, deny_unknown_fields))]
 pub struct ControlParams {
     /// Control rate, ticks per second. dt = 1 / rate_hz.
     pub rate_hz: u32,

@@ -20,6 +20,7 @@ fn main() -> anyhow::Result<()> {
         count,
         seed: 7,
         demos_per_object: 10,
+        robot: knack_core::ControlParams::default(),
     };
     let started = Instant::now();
     let summary = generate(&spec, &dir, &|_| {})?;

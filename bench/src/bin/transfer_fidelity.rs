@@ -47,10 +47,16 @@ fn main() -> anyhow::Result<()> {
             let truth = RuleSet::new(&drawn)?;
             let demo_part = workpiece(source, seed);
             let demo_path = host_path(&Segmenter::default().tag(&demo_part.path()))?;
-            let demo = demonstrate(&*demo_path, &truth)?;
+            let demo = demonstrate(&*demo_path, &truth, ControlParams::default())?;
             let new_part = workpiece(target, seed + 7);
             let new_path = host_path(&Segmenter::default().tag(&new_part.path()))?;
-            let (inferred, refined) = transfer(&model, &demo, &demo_part.mesh, &*new_path)?;
+            let (inferred, refined) = transfer(
+                &model,
+                &demo,
+                &demo_part.mesh,
+                &*new_path,
+                ControlParams::default(),
+            )?;
             let reference = simulate_all(&*new_path, &truth, ControlParams::default(), None)?;
             let (s, t) = fidelity(&profile(&refined), &profile(&reference));
             let within = s / nominal <= 0.05 && t <= 0.02;

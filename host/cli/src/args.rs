@@ -36,6 +36,48 @@ pub struct DemonstrationArgs {
     pub demo_cad: PathBuf,
 }
 
+/// The robot that runs (or ran) the controller.
+#[derive(Args, Clone, Debug)]
+pub struct RobotArg {
+    /// Robot file (TOML: rate, lookahead, gains, body; presets in robots/, format in
+    /// docs/formats.md) [default: knack's default robot, 0.04 m/s at 1 kHz].
+    #[arg(long, value_name = "ROBOT.toml")]
+    pub robot: Option<PathBuf>,
+}
+
+impl RobotArg {
+    /// The robot's parameters, validated by the core; a robot read from a file is described
+    /// on standard error as `<command>: robot FILE: ...`.
+    pub fn params(&self, command: &str) -> Result<knack_core::ControlParams> {
+        let Some(file) = &self.robot else {
+            return Ok(knack_core::ControlParams::default());
+        };
+        let params = knack_formats::read_robot(file)?;
+        eprintln!(
+            "{command}: robot {}: {}",
+            file.display(),
+            knack_formats::describe_robot(&params)
+        );
+        Ok(params)
+    }
+
+    /// The robot with its rate replaced by `rate_hz` when given, validated again.
+    pub fn params_at(
+        &self,
+        command: &str,
+        rate_hz: Option<u32>,
+    ) -> Result<knack_core::ControlParams> {
+        let mut params = self.params(command)?;
+        if let Some(rate) = rate_hz {
+            params.rate_hz = rate;
+            params
+                .validate()
+                .with_context(|| format!("the robot at --rate-hz {rate}"))?;
+        }
+        Ok(params)
+    }
+}
+
 /// A plot to draw.
 #[derive(Args, Clone, Debug)]
 pub struct PlotArg {

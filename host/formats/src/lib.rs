@@ -1,7 +1,7 @@
 //! # knack-formats
 //!
 //! The files knack reads and writes (`docs/formats.md`): path, trajectory and MaskPlanner CSV,
-//! rules JSON, OBJ and STL meshes, npz arrays, and where an output goes.
+//! rules JSON, robot TOML, OBJ and STL meshes, npz arrays, and where an output goes.
 //!
 //! Every reader names the file, line and column of what it refuses. Every writer goes through
 //! [`output`]: regular files are written beside their target and renamed over it only when
@@ -15,6 +15,7 @@ pub mod mesh;
 pub mod npz;
 pub mod output;
 pub mod path_csv;
+pub mod robot;
 pub mod rules_json;
 pub mod text;
 pub mod trajectory_csv;
@@ -23,6 +24,7 @@ pub use json::read_json;
 pub use mesh::{read_mesh, write_obj, Mesh};
 pub use output::{Destination, Staged};
 pub use path_csv::{read_path_csv, PlannedWaypoint, PATH_COLUMNS};
+pub use robot::{describe_robot, read_robot, robot_to_toml};
 pub use rules_json::{read_rules_json, rules_to_json};
 pub use trajectory_csv::{read_trajectory_csv, Sample, TrajectoryWriter, TRAJECTORY_HEADER};
 

@@ -97,7 +97,32 @@ pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
 /// [`straight_steady_state`] to count the straights as settled.
 pub const SETTLED_SPREAD: f32 = 0.02;
 
-/// What a demonstration shows on its straight steps (corner flag 0), read from its features:
+/// Straight steps within this many steps (of [`SAMPLE_SPACING`]) of a corner step are left out
+/// of [`straight_steady_state`]: the tool is still settling there after the corner.
+pub const SETTLING_STEPS: usize = 12;
+
+/// Per step, whether it is straight and at least [`SETTLING_STEPS`] from every corner step.
+fn settled_straights(features: &[[f32; FEATURES]]) -> Vec<bool> {
+    let corner: Vec<bool> = features.iter().map(|f| f[CORNER_FLAG] != 0.0).collect();
+    let near = |order: &mut dyn Iterator<Item = usize>, out: &mut Vec<bool>| {
+        let mut since = usize::MAX;
+        for i in order {
+            since = if corner[i] {
+                0
+            } else {
+                since.saturating_add(1)
+            };
+            out[i] = out[i] && since > SETTLING_STEPS;
+        }
+    };
+    let mut keep = vec![true; corner.len()];
+    near(&mut (0..corner.len()), &mut keep);
+    near(&mut (0..corner.len()).rev(), &mut keep);
+    keep
+}
+
+/// What a demonstration shows on its straight steps (corner flag 0, away from corners by
+/// [`SETTLING_STEPS`]), read from its features:
 /// the median speed over `nominal_speed`, and the median lean of the tool (the angle between
 /// its axis z, the cross product of the two 6D columns, and the plane normal to the direction
 /// of travel: positive when z leans along it, the orientation rule's sign). On straights the
@@ -110,8 +135,9 @@ pub const SETTLED_SPREAD: f32 = 0.02;
 pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
-        .filter(|f| f[CORNER_FLAG] == 0.0)
-        .map(|f| {
+        .zip(settled_straights(features))
+        .filter(|(_, keep)| *keep)
+        .map(|(f, _)| {
             let v = Vec3::new(f[1], f[2], f[3]);
             let z = Vec3::new(f[4], f[5], f[6]).cross(&Vec3::new(f[7], f[8], f[9]));
             let speed = v.norm();

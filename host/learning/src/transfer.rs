@@ -122,16 +122,18 @@ pub enum TransferError {
     Rules(knack_core::RuleError),
 }
 
-/// Infers the rules of `demo` on `demo_cad` and runs `path` (already tagged) with them.
+/// Infers the rules of `demo` on `demo_cad` and runs `path` (already tagged) with them on
+/// the robot `params`.
 pub fn transfer<const N: usize>(
     model: &RuleModel,
     demo: &[Sample],
     demo_cad: &Mesh,
     path: &Path<N>,
+    params: ControlParams,
 ) -> Result<(Inference, Vec<Output>), TransferError> {
     let inferred = model.infer_demonstration(demo, demo_cad)?;
     let rules = RuleSet::new(&inferred.rules).map_err(TransferError::Rules)?;
-    let outputs = simulate_all(path, &rules, ControlParams::default(), None)?;
+    let outputs = simulate_all(path, &rules, params, None)?;
     Ok((inferred, outputs))
 }
 

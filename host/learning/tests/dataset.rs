@@ -12,6 +12,7 @@ fn run(family: Family, threads: usize, dir: &std::path::Path) {
         count: 30,
         seed: 11,
         demos_per_object: 3,
+        robot: knack_core::ControlParams::default(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

@@ -10,7 +10,12 @@ use knack_live::host_path;
 fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
     let part = workpiece(family, 3);
     let path = host_path(&Segmenter::default().tag(&part.path())).unwrap();
-    let demo = demonstrate(&*path, &RuleSet::new(rules).unwrap()).unwrap();
+    let demo = demonstrate(
+        &*path,
+        &RuleSet::new(rules).unwrap(),
+        knack_core::ControlParams::default(),
+    )
+    .unwrap();
     straight_steady_state(&features(&demo), ControlParams::default().nominal_speed())
 }
 

@@ -19,9 +19,13 @@ use std::time::Duration;
 #[derive(Parser)]
 #[command(name = "knack-controller", version)]
 struct Args {
-    /// Control rate, ticks per second.
-    #[arg(long, default_value_t = 1000, value_name = "HZ")]
-    rate_hz: u32,
+    /// Robot file (TOML: rate, lookahead, gains, body; presets in robots/) [default: knack's
+    /// default robot, 0.04 m/s at 1 kHz].
+    #[arg(long, value_name = "ROBOT.toml")]
+    robot: Option<PathBuf>,
+    /// Control rate, ticks per second [default: the robot's].
+    #[arg(long, value_name = "HZ")]
+    rate_hz: Option<u32>,
     /// Bus name shared with the host (1 to 40 of [A-Za-z0-9_-]).
     #[arg(long, value_name = "NAME")]
     service: String,
@@ -57,13 +61,23 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, stop.clone())?;
     }
-    let params = ControlParams {
-        rate_hz: args.rate_hz,
-        ..ControlParams::default()
+    let mut params = match &args.robot {
+        Some(file) => knack_formats::read_robot(file)?,
+        None => ControlParams::default(),
     };
+    if let Some(rate) = args.rate_hz {
+        params.rate_hz = rate;
+    }
     params
         .validate()
         .map_err(|e| format!("controller parameters: {e}"))?;
+    if let Some(file) = &args.robot {
+        eprintln!(
+            "controller: robot {}: {}",
+            file.display(),
+            knack_formats::describe_robot(&params)
+        );
+    }
     let record_file = args
         .record
         .as_deref()

@@ -32,6 +32,8 @@ pub struct Args {
     /// Demonstrations (rule draws) per workpiece; splits are by workpiece.
     #[arg(long, default_value_t = 10, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     demos_per_object: u64,
+    #[command(flatten)]
+    robot: crate::args::RobotArg,
     /// Dataset folder to write (made if missing; the four files in it are replaced).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -64,6 +66,7 @@ fn on_family(args: &Args, family: Family) -> Result<Summary> {
         count: args.count as usize,
         seed: args.seed,
         demos_per_object: args.demos_per_object as usize,
+        robot: args.robot.params("generate")?,
     };
     let bar = crate::progress::bar(args.count, "demonstrations");
     let summary = generate(&spec, &args.out, &|n| bar.inc(n))?;
@@ -82,6 +85,7 @@ fn on_parts(args: &Args, folder: &std::path::Path) -> Result<(Summary, String)> 
         count: args.count as usize,
         seed: args.seed,
         demos_per_object: args.demos_per_object as usize,
+        robot: args.robot.params("generate")?,
     };
     let bar = crate::progress::bar(args.count, "demonstrations");
     let summary = generate_from(&spec, &args.out, &|n| bar.inc(n))?;

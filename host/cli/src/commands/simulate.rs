@@ -1,9 +1,9 @@
 //! `knack simulate`: a path and rules through the controller, offline.
 
-use crate::args::{tagged_path, EveryArg, PlotArg, UnitsArg};
+use crate::args::{tagged_path, EveryArg, PlotArg, RobotArg, UnitsArg};
 use crate::plot::{self, Trace};
 use anyhow::Result;
-use knack_core::{ControlParams, RuleSet};
+use knack_core::RuleSet;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{read_rules_json, Destination, Staged};
 use knack_live::simulate::simulate;
@@ -21,9 +21,11 @@ pub struct Args {
     /// Rules JSON [default: no rules, the nominal run].
     #[arg(long, value_name = "RULES.json")]
     rules: Option<PathBuf>,
-    /// Control rate, ticks per second.
-    #[arg(long, default_value_t = 1000, value_name = "HZ")]
-    rate_hz: u32,
+    #[command(flatten)]
+    robot: RobotArg,
+    /// Control rate, ticks per second [default: the robot's].
+    #[arg(long, value_name = "HZ")]
+    rate_hz: Option<u32>,
     /// Give up after this much simulated time, seconds [default: twice the path's length
     /// (strokes and transits) at the nominal speed times the slowest active factor, plus the
     /// arrivals at each stroke; see `knack_core::time_bound`].
@@ -40,11 +42,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let params = ControlParams {
-        rate_hz: args.rate_hz,
-        ..ControlParams::default()
-    };
-    params.validate()?;
+    let params = args.robot.params_at("simulate", args.rate_hz)?;
     args.plot.check()?;
     let destination = match (&args.out, &args.plot.plot) {
         (Some(out), _) => Some(Destination::of(out)?),

@@ -1,11 +1,11 @@
 //! `knack transfer`: a demonstration's rules injected into a new path.
 
 use crate::args::{
-    print_json, tagged_path, DemonstrationArgs, EveryArg, ModelArg, PlotArg, UnitsArg,
+    print_json, tagged_path, DemonstrationArgs, EveryArg, ModelArg, PlotArg, RobotArg, UnitsArg,
 };
 use crate::plot::{self, Trace};
 use anyhow::Result;
-use knack_core::{ControlParams, RuleSet};
+use knack_core::RuleSet;
 use knack_formats::rules_json::RulesFile;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{output, read_mesh, read_rules_json, read_trajectory_csv, Destination};
@@ -27,6 +27,10 @@ pub struct Args {
     path: PathBuf,
     #[command(flatten)]
     units: UnitsArg,
+    // The robot that runs the new path (the demonstration is read as one of knack's default
+    // robot, the robot the models were trained on).
+    #[command(flatten)]
+    robot: RobotArg,
     /// The new workpiece's mesh (.obj or .stl). Read and checked; today's rules depend on the
     /// segment class alone, so it does not change the result.
     #[arg(long, value_name = "NEW.obj")]
@@ -71,8 +75,8 @@ pub fn run(args: Args) -> Result<()> {
         .as_deref()
         .map(read_rules_json)
         .transpose()?;
-    let params = ControlParams::default();
-    let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path)?;
+    let params = args.robot.params("transfer")?;
+    let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path, params)?;
     let fidelity = match &truth {
         Some(rules) => {
             let truth = simulate_all(&*path, rules, params, None)?;

@@ -37,6 +37,8 @@ pub struct Spec {
     pub count: usize,
     pub seed: u64,
     pub demos_per_object: usize,
+    /// The robot the demonstrations are simulated on.
+    pub robot: ControlParams,
 }
 
 impl Spec {
@@ -67,6 +69,8 @@ pub(crate) trait Draw: Sync {
     fn objects(&self) -> usize;
     fn demos_on(&self, index: usize) -> usize;
     fn seed(&self) -> u64;
+    /// The robot the demonstrations are simulated on.
+    fn robot(&self) -> ControlParams;
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError>;
     /// The manifest's `spec`, and any keys it adds (each object's part, for user parts), given
     /// the object indices of each split.
@@ -84,6 +88,10 @@ impl Draw for Spec {
 
     fn seed(&self) -> u64 {
         self.seed
+    }
+
+    fn robot(&self) -> ControlParams {
+        self.robot
     }
 
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
@@ -151,12 +159,13 @@ fn mix(seed: u64, object: usize, stream: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Simulates `path` with `rules` at the default 1 kHz and returns the resampled demonstration.
+/// Simulates `path` with `rules` on the robot `params` and returns the resampled
+/// demonstration.
 pub fn demonstrate<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
+    params: ControlParams,
 ) -> Result<Vec<Sample>, SimulateError> {
-    let params = ControlParams::default();
     let dt = f64::from(params.dt());
     let mut resampler = Resampler::default();
     simulate(path, rules, params, None, |o| {
@@ -179,14 +188,21 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let tagged = Segmenter::default().tag(&part.path());
     let path = knack_live::host_path(&tagged).map_err(|e| fail(e.to_string()))?;
     let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
-    let demos = demos(&path, spec.demos_on(index), mix(spec.seed, index, 2), index)?;
+    let demos = demos(
+        &path,
+        spec.robot,
+        spec.demos_on(index),
+        mix(spec.seed, index, 2),
+        index,
+    )?;
     Ok(Object { cloud, demos })
 }
 
-/// `count` demonstrations on `path` of object `index`, each with rules drawn from `seed`'s
-/// generator in turn.
+/// `count` demonstrations on `path` of object `index` by `robot`, each with rules drawn from
+/// `seed`'s generator in turn.
 fn demos(
     path: &HostPath,
+    robot: ControlParams,
     count: usize,
     seed: u64,
     index: usize,
@@ -199,7 +215,7 @@ fn demos(
                 object: index,
                 what: e.to_string(),
             })?;
-            let samples = demonstrate(path, &set)?;
+            let samples = demonstrate(path, &set, robot)?;
             Ok(Demo {
                 features: features(&samples),
                 rules,

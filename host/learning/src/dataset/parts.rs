@@ -11,7 +11,7 @@
 //! geometry itself, so that even one part makes a data set to fine-tune on.
 
 use super::{demos, demos_on, mix, objects_for, write, DatasetError, Draw, Object};
-use knack_core::Fnv64;
+use knack_core::{ControlParams, Fnv64};
 use knack_formats::text::read_regular;
 use knack_formats::{read_mesh, read_path_csv, FileError, Mesh};
 use knack_geometry::{CloudSpec, Preparation, PrepareError, Segmenter, Units};
@@ -51,6 +51,8 @@ pub struct PartsSpec<'a> {
     pub count: usize,
     pub seed: u64,
     pub demos_per_object: usize,
+    /// The robot the demonstrations are simulated on.
+    pub robot: ControlParams,
 }
 
 /// Where one part's files are, before they are read.
@@ -330,11 +332,16 @@ impl Draw for PartsSpec<'_> {
         self.seed
     }
 
+    fn robot(&self) -> ControlParams {
+        self.robot
+    }
+
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
         let part = &self.parts.parts[self.part_index(index)];
         let cloud = cloud.cloud(&part.mesh, mix(self.seed, index, 1));
         let made = demos(
             &part.path,
+            self.robot,
             self.demos_on(index),
             mix(self.seed, index, 2),
             index,
@@ -357,6 +364,7 @@ impl Draw for PartsSpec<'_> {
             "count": self.count,
             "seed": self.seed,
             "demos_per_object": self.demos_per_object,
+            "robot": self.robot,
             "units": match self.parts.units {
                 Some(Units::Millimetres) => "mm",
                 _ => "m",

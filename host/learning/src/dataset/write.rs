@@ -215,7 +215,7 @@ pub(crate) fn write_dataset(
         "generator": "knack generate",
         "generator_version": GENERATOR_VERSION,
         "knack_version": env!("CARGO_PKG_VERSION"),
-        "control": format!("{:?}", knack_core::ControlParams::default()),
+        "control": format!("{:?}", draw.robot()),
         "segmentation": format!("{:?}", Segmenter::default()),
         "sample_spacing_m": SAMPLE_SPACING,
         "features": FEATURE_NAMES,

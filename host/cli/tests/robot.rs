@@ -1,0 +1,130 @@
+//! Robot files through the binaries: the robot given is the robot that runs, a bad file is
+//! refused by field and line before any work, and the rate override is checked with it.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(binary: &str, args: &[&str]) -> Output {
+    Command::new(binary)
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn knack(args: &[&str]) -> Output {
+    run(env!("CARGO_BIN_EXE_knack"), args)
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+fn preset(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../robots")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Ticks `knack simulate` reports for `path` with extra arguments.
+fn ticks(path: &str, extra: &[&str]) -> u64 {
+    let mut args = vec!["simulate", "--path", path, "--out", "/dev/null"];
+    args.extend(extra);
+    let out = knack(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stderr(&out);
+    let line = text
+        .lines()
+        .find(|l| l.contains(" ticks,"))
+        .unwrap_or_default();
+    line.split_whitespace()
+        .nth(1)
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("no tick count in {text}"))
+}
+
+#[test]
+fn the_paint_line_robot_runs_a_path_several_times_faster_than_the_default() {
+    // Invariant: --robot changes the robot that runs (0.5 against 0.04 m/s nominal), and the
+    // default file is the default robot exactly.
+    let dir = tempfile::tempdir().unwrap();
+    let out = knack(
+        &["workpiece", "--family", "lshape", "--seed", "2", "--out"]
+            .iter()
+            .copied()
+            .chain([dir.path().to_str().unwrap()])
+            .collect::<Vec<_>>(),
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    let path = dir.path().join("path.csv");
+    let path = path.to_str().unwrap();
+    let default = ticks(path, &[]);
+    assert_eq!(ticks(path, &["--robot", &preset("default.toml")]), default);
+    let paint = ticks(path, &["--robot", &preset("paint-line.toml")]);
+    assert!(
+        paint * 4 < default,
+        "paint-line {paint} ticks, default {default}"
+    );
+}
+
+#[test]
+fn a_bad_robot_file_is_refused_by_field_and_line_in_every_command() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, "rate_hz = 1000\n\n[body]\nmas = 5.0\n").unwrap();
+    let bad = bad.to_str().unwrap();
+    let out = knack(
+        &[
+            "generate", "--family", "lshape", "--count", "30", "--robot", bad, "--out",
+        ]
+        .iter()
+        .copied()
+        .chain([dir.path().join("data").to_str().unwrap()])
+        .collect::<Vec<_>>(),
+    );
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("bad.toml:4: unknown field `mas`"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!dir.path().join("data").exists(), "nothing written");
+    let lean = Path::new(env!("CARGO_BIN_EXE_knack")).with_file_name("knack-controller");
+    let out = run(
+        lean.to_str().unwrap(),
+        &["--service", "robot-test", "--robot", bad],
+    );
+    assert!(!out.status.success());
+    assert!(
+        stderr(&out).contains("unknown field `mas`"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn a_rate_too_low_for_the_robot_names_the_stiff_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("p.csv");
+    std::fs::write(
+        &path,
+        "x,y,z,qw,qx,qy,qz,stroke\n0,0,0,0,1,0,0,0\n0.1,0,0,0,1,0,0,0\n",
+    )
+    .unwrap();
+    let out = knack(&[
+        "simulate",
+        "--path",
+        path.to_str().unwrap(),
+        "--robot",
+        &preset("paint-line.toml"),
+        "--rate-hz",
+        "20",
+    ]);
+    assert!(!out.status.success());
+    let text = stderr(&out);
+    assert!(
+        text.contains("--rate-hz 20") && text.contains("too stiff"),
+        "{text}"
+    );
+}
