@@ -54,12 +54,18 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 qemu-system-arm --version | head -1
 
-stage "python environment (train/.venv, pinned in train/pyproject.toml)"
-if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime" 2>/dev/null; then
-  python3 -m venv train/.venv
-  train/.venv/bin/pip install -q --upgrade pip
-  train/.venv/bin/pip install -q -e train
-fi
+# The Python environment installs in the background while Rust builds: it waits on the network
+# and the disk more than on the CPU. The trainer smoke waits for it.
+stage "python environment (train/.venv, pinned in train/pyproject.toml): started in the background"
+python_log=$(mktemp)
+(
+  if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime" 2>/dev/null; then
+    python3 -m venv train/.venv
+    train/.venv/bin/pip install -q --upgrade pip
+    train/.venv/bin/pip install -q -e train
+  fi
+) >"$python_log" 2>&1 &
+python_job=$!
 
 stage "format"
 cargo fmt --all -- --check
@@ -85,9 +91,16 @@ cargo test --workspace --release --locked
 knack=target/release/knack
 test -x target/release/knack-controller
 
+stage "python environment: waiting for the background install"
+if ! wait "$python_job"; then
+  cat "$python_log"
+  echo "python environment: the install failed (its output is above)"
+  exit 1
+fi
+
 stage "trainer smoke: a few dozen samples, two epochs, ONNX export, run by tract through knack eval"
 smoke=$(mktemp -d)
-trap 'rm -rf "$smoke"' EXIT
+trap 'rm -rf "$smoke" "$python_log"' EXIT
 $knack generate --family lshape --count 48 --demos-per-object 4 --seed 5 --out "$smoke/data"
 train/.venv/bin/python -m knack_train.train --data "$smoke/data" --out "$smoke/model/smoke" --epochs 2 --threads 2
 $knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test > "$smoke/rust.json"
