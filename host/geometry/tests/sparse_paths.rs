@@ -9,15 +9,12 @@
 
 use knack_core::{Quat, SegmentClass, Vec3, Waypoint};
 use knack_formats::PlannedWaypoint;
+use knack_geometry::segment::{corner_truth, CORNER_TURN, WINDOW};
 use knack_geometry::workpiece::SPACING;
 use knack_geometry::{workpiece, Family, Preparation, Segmenter};
 
-/// Reach of a bend's `corner` label, metres: half the default segmentation window, as the
-/// rectilinear workpieces' ground truth has it.
-const CORNER_REACH: f64 = 0.014;
-
 /// The polyline's own tolerance: points within it of the chord are not needed (f32 rounding of
-/// coordinates up to 1.5 m is about 0.1 µm; the segmentation threshold is 8.2 µm).
+/// coordinates up to 1.5 m is about 0.1 µm).
 const SIMPLIFY_TOLERANCE: f64 = 1e-6;
 
 fn at(w: &PlannedWaypoint) -> [f64; 3] {
@@ -237,44 +234,32 @@ fn raster(seed: &mut u64) -> Vec<[f64; 3]> {
     corners
 }
 
-/// The dense version of a polyline: points at most `spacing` apart, each `corner` within
-/// [`CORNER_REACH`] of arc length from a bend (the workpieces' ground truth).
+/// The dense version of a polyline: points at most `spacing` apart, classed by the definition
+/// of a corner (`corner_truth`, the workpieces' ground truth).
 fn dense_polyline(corners: &[[f64; 3]], spacing: f64, stroke: u16) -> Vec<PlannedWaypoint> {
-    let mut points = Vec::new();
-    let mut bends = Vec::new();
-    let mut s = 0.0;
-    for (k, pair) in corners.windows(2).enumerate() {
+    let mut points: Vec<[f64; 3]> = Vec::new();
+    for pair in corners.windows(2) {
         let len = (0..3)
             .map(|i| (pair[1][i] - pair[0][i]).powi(2))
             .sum::<f64>()
             .sqrt();
         let n = (len / spacing).ceil().max(1.0) as usize;
-        if k > 0 {
-            bends.push(s);
-        }
-        for i in 0..n {
+        points.extend((0..n).map(|i| {
             let t = i as f64 / n as f64;
-            points.push((
-                std::array::from_fn(|j| pair[0][j] + (pair[1][j] - pair[0][j]) * t),
-                s + len * t,
-            ));
-        }
-        s += len;
+            std::array::from_fn(|j| pair[0][j] + (pair[1][j] - pair[0][j]) * t)
+        }));
     }
-    if let Some(last) = corners.last() {
-        points.push((*last, s));
-    }
+    points.extend(corners.last());
+    let truth = corner_truth(&points, &vec![stroke; points.len()], WINDOW, CORNER_TURN);
     let down = Quat::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI);
     points
-        .into_iter()
-        .map(|(p, s): ([f64; 3], f64)| PlannedWaypoint {
+        .iter()
+        .zip(truth)
+        .map(|(p, class)| PlannedWaypoint {
             position: Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
             orientation: down,
             stroke,
-            segment: Some(match bends.iter().any(|b| (s - b).abs() < CORNER_REACH) {
-                true => SegmentClass::Corner,
-                false => SegmentClass::Straight,
-            }),
+            segment: Some(class),
         })
         .collect()
 }
