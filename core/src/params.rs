@@ -125,6 +125,39 @@ impl ControlParams {
         self.kp_linear * self.lookahead / (self.body.linear_damping + self.kd_linear)
     }
 
+    /// The first parameter (by its name in a robot file) whose value differs from `other`'s,
+    /// bit for bit; `None` when the two robots are the same.
+    pub fn first_difference(&self, other: &Self) -> Option<&'static str> {
+        let (a, b) = (self.fields(), other.fields());
+        if self.rate_hz != other.rate_hz {
+            return Some("rate_hz");
+        }
+        a.iter()
+            .zip(b.iter())
+            .find(|((_, x), (_, y))| x.to_bits() != y.to_bits())
+            .map(|((name, _), _)| *name)
+    }
+
+    /// Every real-valued parameter with its name in a robot file.
+    fn fields(&self) -> [(&'static str, f32); 13] {
+        let b = &self.body;
+        [
+            ("lookahead", self.lookahead),
+            ("kp_linear", self.kp_linear),
+            ("kd_linear", self.kd_linear),
+            ("kp_angular", self.kp_angular),
+            ("kd_angular", self.kd_angular),
+            ("arrival_tolerance", self.arrival_tolerance),
+            ("stall_timeout", self.stall_timeout),
+            ("body.mass", b.mass),
+            ("body.inertia[0]", b.inertia[0]),
+            ("body.inertia[1]", b.inertia[1]),
+            ("body.inertia[2]", b.inertia[2]),
+            ("body.linear_damping", b.linear_damping),
+            ("body.angular_damping", b.angular_damping),
+        ]
+    }
+
     /// Checks signs, finiteness and that every mode is resolved by the step.
     pub fn validate(&self) -> Result<(), ParamError> {
         if !(10..=100_000).contains(&self.rate_hz) {

@@ -393,6 +393,28 @@ fn the_controllers_log_replays_offline_to_a_bit_identical_trajectory() {
         Some(2),
         "{report}"
     );
+    let robots = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/");
+    run(&[
+        "replay",
+        &record,
+        "--robot",
+        &format!("{robots}default.toml"),
+    ]);
+    // The record carries its robot: another robot file is refused, by the field that differs.
+    let other = Command::new(KNACK)
+        .args([
+            "replay",
+            &record,
+            "--robot",
+            &format!("{robots}paint-line.toml"),
+        ])
+        .output()
+        .expect("run knack");
+    let text = String::from_utf8_lossy(&other.stderr);
+    assert!(
+        !other.status.success() && text.contains("lookahead differs"),
+        "{text}"
+    );
     run(&["replay", &record, "--out", &s.file("replayed.csv")]);
     // The live telemetry the host wrote and the offline replay agree sample for sample, to the bit.
     let live = std::fs::read_to_string(s.file("live.csv")).expect("live");

@@ -1,6 +1,6 @@
 //! `knack replay`: a controller's record run again offline, checked bit for bit.
 
-use crate::args::EveryArg;
+use crate::args::{EveryArg, RobotArg};
 use anyhow::Result;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{Destination, Staged};
@@ -19,11 +19,23 @@ pub struct Args {
     out: Option<PathBuf>,
     #[command(flatten)]
     every: EveryArg,
+    // The replay always runs the robot the record carries; --robot checks that it is this one.
+    #[command(flatten)]
+    robot: RobotArg,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let destination = args.out.as_deref().map(Destination::of).transpose()?;
     let record = RecordFile::read(&args.record)?;
+    if args.robot.robot.is_some() {
+        let given = args.robot.params("replay")?;
+        if let Some(field) = record.params().first_difference(&given) {
+            anyhow::bail!(
+                "{} was recorded by another robot: {field} differs from the robot file's",
+                args.record.display()
+            );
+        }
+    }
     let mut staged = destination.as_ref().map(Staged::create).transpose()?;
     let rate = record.params().rate_hz;
     let mut csv = staged
