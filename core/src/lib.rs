@@ -70,6 +70,9 @@ pub use controller::{time_bound, Controller, Output};
 pub use digest::Fnv64;
 pub use geometry::{angle_between, axis_angle, nlerp, rotation_vector, Pose, Quat, Vec3};
 pub use params::{ControlParams, ParamError, RigidBody};
-pub use path::{Path, PathError, SegmentClass, Waypoint, UNIT_QUATERNION_TOLERANCE};
+pub use path::{
+    checked_pose, Path, PathError, PoseFault, SegmentClass, Waypoint, MAX_COORDINATE_M,
+    MIN_SPACING_M, UNIT_QUATERNION_TOLERANCE,
+};
 pub use pursuit::MAX_SEARCH;
 pub use rules::{Effect, Rule, RuleError, RuleKind, RuleMask, RuleSet, Target, MAX_RULES};

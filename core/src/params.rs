@@ -128,17 +128,18 @@ impl ControlParams {
     /// The first parameter (by its name in a robot file) whose value differs from `other`'s,
     /// bit for bit; `None` when the two robots are the same.
     pub fn first_difference(&self, other: &Self) -> Option<&'static str> {
-        let (a, b) = (self.fields(), other.fields());
         if self.rate_hz != other.rate_hz {
             return Some("rate_hz");
         }
-        a.iter()
-            .zip(b.iter())
+        self.fields()
+            .iter()
+            .zip(other.fields().iter())
             .find(|((_, x), (_, y))| x.to_bits() != y.to_bits())
             .map(|((name, _), _)| *name)
     }
 
-    /// Every real-valued parameter with its name in a robot file.
+    /// Every real-valued parameter with its name in a robot file. The `kd_` gains may be 0;
+    /// every other one must be positive.
     fn fields(&self) -> [(&'static str, f32); 13] {
         let b = &self.body;
         [
@@ -164,30 +165,20 @@ impl ControlParams {
             return Err(ParamError::Rate);
         }
         let b = &self.body;
-        let positive = [
-            ("lookahead", self.lookahead),
-            ("kp_linear", self.kp_linear),
-            ("kp_angular", self.kp_angular),
-            ("arrival_tolerance", self.arrival_tolerance),
-            ("stall_timeout", self.stall_timeout),
-            ("body.mass", b.mass),
-            ("body.inertia[0]", b.inertia[0]),
-            ("body.inertia[1]", b.inertia[1]),
-            ("body.inertia[2]", b.inertia[2]),
-            ("body.linear_damping", b.linear_damping),
-            ("body.angular_damping", b.angular_damping),
-        ];
-        if let Some((name, _)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
+        let fields = self.fields();
+        let may_be_zero = |name: &str| name.starts_with("kd_");
+        let not_positive = fields
+            .iter()
+            .filter(|(name, _)| !may_be_zero(name))
+            .find(|(_, v)| !(v.is_finite() && *v > 0.0));
+        if let Some((name, _)) = not_positive {
             return Err(ParamError::NotPositive(name));
         }
-        let non_negative = [
-            ("kd_linear", self.kd_linear),
-            ("kd_angular", self.kd_angular),
-        ];
-        if let Some((name, _)) = non_negative
+        let negative = fields
             .iter()
-            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
-        {
+            .filter(|(name, _)| may_be_zero(name))
+            .find(|(_, v)| !(v.is_finite() && *v >= 0.0));
+        if let Some((name, _)) = negative {
             return Err(ParamError::Negative(name));
         }
         let dt = self.dt();

@@ -106,10 +106,43 @@ impl core::fmt::Display for PathError {
 /// of path and trajectory files use the same bound.
 pub const UNIT_QUATERNION_TOLERANCE: f32 = 1e-3;
 
-/// Distance below which two consecutive waypoints are one (metres).
-const MIN_SPACING_M: f32 = 1e-6;
+/// Distance below which two consecutive waypoints of a stroke are one (metres).
+pub const MIN_SPACING_M: f32 = 1e-6;
 /// Largest coordinate magnitude accepted (metres).
-const MAX_COORDINATE_M: f32 = 1000.0;
+pub const MAX_COORDINATE_M: f32 = 1000.0;
+
+/// What is wrong with a waypoint's pose on its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum PoseFault {
+    /// A coordinate or quaternion component is NaN or infinite.
+    NotFinite,
+    /// A coordinate is beyond ±[`MAX_COORDINATE_M`].
+    OutOfRange,
+    /// The quaternion's norm is off 1 by more than [`UNIT_QUATERNION_TOLERANCE`].
+    NotUnitQuaternion,
+}
+
+/// The orientation renormalised, when `position` and `orientation` are a pose a path takes
+/// (the checks [`Path::push`] makes of each waypoint on its own).
+pub fn checked_pose(position: &Vec3, orientation: &Quat) -> Result<Quat, PoseFault> {
+    let q = orientation.quaternion();
+    if !position
+        .iter()
+        .chain(q.coords.iter())
+        .all(|c| c.is_finite())
+    {
+        return Err(PoseFault::NotFinite);
+    }
+    if position.iter().any(|c| c.abs() > MAX_COORDINATE_M) {
+        return Err(PoseFault::OutOfRange);
+    }
+    let norm = q.norm();
+    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+        return Err(PoseFault::NotUnitQuaternion);
+    }
+    Ok(Quat::new_unchecked(q / norm))
+}
 
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Node {
@@ -319,23 +352,11 @@ impl Fnv64 {
 }
 
 fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
-    let q = w.orientation.quaternion();
-    let finite = w
-        .position
-        .iter()
-        .chain(q.coords.iter())
-        .all(|c| c.is_finite());
-    if !finite {
-        return Err(PathError::NotFinite { index });
-    }
-    if w.position.iter().any(|c| c.abs() > MAX_COORDINATE_M) {
-        return Err(PathError::OutOfRange { index });
-    }
-    let norm = q.norm();
-    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-        return Err(PathError::NotUnitQuaternion { index });
-    }
-    w.orientation = Quat::new_unchecked(q / norm);
+    w.orientation = checked_pose(&w.position, &w.orientation).map_err(|fault| match fault {
+        PoseFault::NotFinite => PathError::NotFinite { index },
+        PoseFault::OutOfRange => PathError::OutOfRange { index },
+        PoseFault::NotUnitQuaternion => PathError::NotUnitQuaternion { index },
+    })?;
     Ok(w)
 }
 

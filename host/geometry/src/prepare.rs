@@ -23,7 +23,9 @@
 //!    says when resampling made the path that long, and how long it is.
 
 use crate::workpiece::SPACING;
-use knack_core::{Quat, Vec3, UNIT_QUATERNION_TOLERANCE};
+use knack_core::{
+    checked_pose, PoseFault, Quat, Vec3, MAX_COORDINATE_M, MIN_SPACING_M, UNIT_QUATERNION_TOLERANCE,
+};
 use knack_formats::PlannedWaypoint;
 
 /// Largest stroke step left as it is when a path is to be segmented, metres.
@@ -32,10 +34,6 @@ pub const RESAMPLE_SPACING: f64 = SPACING;
 const SPACING_SLACK: f64 = 1.01;
 /// Bounding-box side beyond which undeclared numbers look like millimetres, metres.
 pub const MILLIMETRE_EXTENT: f64 = 50.0;
-/// The core's distance below which two waypoints of a stroke are one, metres.
-const DUPLICATE_WITHIN_M: f32 = 1e-6;
-/// The core's largest coordinate magnitude, metres.
-const MAX_COORDINATE_M: f32 = 1000.0;
 
 /// The unit of a path file's positions.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -288,7 +286,7 @@ fn checked(
             }
             Some(prev)
                 if prev.stroke == w.stroke
-                    && (w.position - prev.position).norm() < DUPLICATE_WITHIN_M =>
+                    && (w.position - prev.position).norm() < MIN_SPACING_M =>
             {
                 duplicates = Some(match duplicates {
                     Some(Notice::Duplicates { count, first }) => Notice::Duplicates {
@@ -309,23 +307,14 @@ fn checked(
 
 /// One waypoint checked as the core checks it, its quaternion renormalised.
 fn validated(mut w: PlannedWaypoint, index: usize) -> Result<PlannedWaypoint, PrepareError> {
-    let q = w.orientation.quaternion();
-    if !w
-        .position
-        .iter()
-        .chain(q.coords.iter())
-        .all(|c| c.is_finite())
-    {
-        return Err(PrepareError::NotFinite { index });
-    }
-    if w.position.iter().any(|c| c.abs() > MAX_COORDINATE_M) {
-        return Err(PrepareError::OutOfRange { index });
-    }
-    let norm = q.norm();
-    if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-        return Err(PrepareError::NotUnitQuaternion { index, norm });
-    }
-    w.orientation = Quat::new_unchecked(q / norm);
+    w.orientation = checked_pose(&w.position, &w.orientation).map_err(|fault| match fault {
+        PoseFault::NotFinite => PrepareError::NotFinite { index },
+        PoseFault::OutOfRange => PrepareError::OutOfRange { index },
+        PoseFault::NotUnitQuaternion => PrepareError::NotUnitQuaternion {
+            index,
+            norm: w.orientation.quaternion().norm(),
+        },
+    })?;
     Ok(w)
 }
 

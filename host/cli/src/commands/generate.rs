@@ -68,10 +68,9 @@ fn on_family(args: &Args, family: Family) -> Result<Summary> {
         demos_per_object: args.demos_per_object as usize,
         robot: args.robot.params("generate")?,
     };
-    let bar = crate::progress::bar(args.count, "demonstrations");
-    let summary = generate(&spec, &args.out, &|n| bar.inc(n))?;
-    bar.finish_and_clear();
-    Ok(summary)
+    Ok(with_progress(args.count, |progress| {
+        generate(&spec, &args.out, progress)
+    })?)
 }
 
 /// The data set on the parts in `folder`, and how the summary line names them.
@@ -87,9 +86,17 @@ fn on_parts(args: &Args, folder: &std::path::Path) -> Result<(Summary, String)> 
         demos_per_object: args.demos_per_object as usize,
         robot: args.robot.params("generate")?,
     };
-    let bar = crate::progress::bar(args.count, "demonstrations");
-    let summary = generate_from(&spec, &args.out, &|n| bar.inc(n))?;
-    bar.finish_and_clear();
+    let summary = with_progress(args.count, |progress| {
+        generate_from(&spec, &args.out, progress)
+    })?;
     let source = format!(" ({} parts from {})", parts.parts.len(), folder.display());
     Ok((summary, source))
+}
+
+/// `make`'s result, with a progress bar over `count` demonstrations shown meanwhile.
+fn with_progress<T>(count: u64, make: impl FnOnce(&(dyn Fn(u64) + Sync)) -> T) -> T {
+    let bar = crate::progress::bar(count, "demonstrations");
+    let made = make(&|n| bar.inc(n));
+    bar.finish_and_clear();
+    made
 }
