@@ -69,7 +69,7 @@ pub use body::{BodyState, Wrench};
 pub use controller::{time_bound, Controller, Output};
 pub use digest::Fnv64;
 pub use geometry::{angle_between, axis_angle, nlerp, rotation_vector, Pose, Quat, Vec3};
-pub use params::{ControlParams, ParamError, RigidBody};
+pub use params::{ControlParams, ParamError, RigidBody, FIELDS};
 pub use path::{
     checked_pose, Path, PathError, PoseFault, SegmentClass, Waypoint, MAX_COORDINATE_M,
     MIN_SPACING_M, UNIT_QUATERNION_TOLERANCE,

@@ -101,6 +101,9 @@ impl core::fmt::Display for ParamError {
     }
 }
 
+/// How many real-valued parameters a robot has ([`ControlParams::fields`]).
+pub const FIELDS: usize = 13;
+
 /// Largest effort scale a rule may apply (see [`crate::RuleKind::range`]).
 const MAX_EFFORT_SCALE: f32 = 3.0;
 
@@ -138,9 +141,22 @@ impl ControlParams {
             .map(|((name, _), _)| *name)
     }
 
-    /// Every real-valued parameter with its name in a robot file. The `kd_` gains may be 0;
-    /// every other one must be positive.
-    fn fields(&self) -> [(&'static str, f32); 13] {
+    /// FNV-1a digest of every parameter's bits (the rate, then [`Self::fields`] in order): two
+    /// robots have the same fingerprint when they are the same robot. Records, dataset
+    /// manifests, model metadata and the controller's heartbeat carry it.
+    pub fn fingerprint(&self) -> u64 {
+        let mut digest = crate::Fnv64::new();
+        digest.write(&self.rate_hz.to_le_bytes());
+        for (_, value) in self.fields() {
+            digest.write_f32(value);
+        }
+        digest.finish()
+    }
+
+    /// Every real-valued parameter with its name in a robot file, in the order
+    /// [`Self::with_fields`] takes them. The `kd_` gains may be 0; every other one must be
+    /// positive.
+    pub fn fields(&self) -> [(&'static str, f32); FIELDS] {
         let b = &self.body;
         [
             ("lookahead", self.lookahead),
@@ -157,6 +173,29 @@ impl ControlParams {
             ("body.linear_damping", b.linear_damping),
             ("body.angular_damping", b.angular_damping),
         ]
+    }
+
+    /// The robot at `rate_hz` with the values of [`Self::fields`], in its order (how the wire
+    /// carries a robot); not validated.
+    pub fn with_fields(rate_hz: u32, values: [f32; FIELDS]) -> Self {
+        let [lookahead, kp_linear, kd_linear, kp_angular, kd_angular, arrival_tolerance, stall_timeout, mass, i0, i1, i2, linear_damping, angular_damping] =
+            values;
+        Self {
+            rate_hz,
+            lookahead,
+            kp_linear,
+            kd_linear,
+            kp_angular,
+            kd_angular,
+            arrival_tolerance,
+            stall_timeout,
+            body: RigidBody {
+                mass,
+                inertia: [i0, i1, i2],
+                linear_damping,
+                angular_damping,
+            },
+        }
     }
 
     /// Checks signs, finiteness and that every mode is resolved by the step.

@@ -23,7 +23,13 @@ fn a_changed_parameter_is_named_and_the_same_robot_is_the_same() {
         change(&mut p);
         assert_eq!(base.first_difference(&p), Some(name));
         assert_eq!(p.first_difference(&base), Some(name));
+        assert_ne!(
+            base.fingerprint(),
+            p.fingerprint(),
+            "{name} changes the fingerprint"
+        );
     }
+    assert_eq!(base.fingerprint(), ControlParams::default().fingerprint());
     let mut tiny = base;
     tiny.body.mass = f32::from_bits(base.body.mass.to_bits() + 1);
     assert_eq!(
@@ -31,4 +37,20 @@ fn a_changed_parameter_is_named_and_the_same_robot_is_the_same() {
         Some("body.mass"),
         "one ulp is a difference"
     );
+    assert_ne!(
+        base.fingerprint(),
+        tiny.fingerprint(),
+        "and changes the fingerprint"
+    );
+}
+
+#[test]
+fn a_robot_survives_its_fields() {
+    // Invariant: `with_fields` is the inverse of `fields`, so the wire can carry any robot.
+    let mut p = ControlParams::default();
+    p.kp_linear = 1600.0;
+    p.body.inertia = [0.4, 0.3, 0.2];
+    p.kd_angular = 2.0;
+    let values = p.fields().map(|(_, v)| v);
+    assert_eq!(ControlParams::with_fields(p.rate_hz, values), p);
 }

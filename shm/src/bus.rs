@@ -3,7 +3,7 @@
 //! Each bus name gets its own iceoryx2 resource prefix, so two controllers (or two test runs)
 //! under different names share nothing, not even the node list that dead-node cleanup walks.
 
-use crate::wire::{Heartbeat, PathChunk, RuleSetMessage, Telemetry, CHUNK};
+use crate::wire::{Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Telemetry, CHUNK};
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
@@ -70,6 +70,12 @@ const HEARTBEAT: Topic = Topic {
     name: "heartbeat",
     history: 1,
     buffer: 8,
+};
+
+const ROBOT: Topic = Topic {
+    name: "robot",
+    history: 1,
+    buffer: 2,
 };
 
 impl Bus {
@@ -174,6 +180,12 @@ impl Bus {
     }
     pub fn heartbeat_subscriber(&self) -> Result<Sub<Heartbeat>, ShmError> {
         self.subscriber(&HEARTBEAT)
+    }
+    pub fn robot_publisher(&self) -> Result<Pub<RobotMessage>, ShmError> {
+        self.publisher(&ROBOT)
+    }
+    pub fn robot_subscriber(&self) -> Result<Sub<RobotMessage>, ShmError> {
+        self.subscriber(&ROBOT)
     }
 }
 

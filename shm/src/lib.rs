@@ -1,9 +1,10 @@
 //! knack-shm: the wire between the knack host and controller processes, over iceoryx2 shared
 //! memory.
 //!
-//! Four publish-subscribe topics per bus `NAME` (see [`bus`]): `rules` ([`RuleSetMessage`],
+//! Five publish-subscribe topics per bus `NAME` (see [`bus`]): `rules` ([`RuleSetMessage`],
 //! latest kept for late joiners), `path` ([`PathChunk`]s of a tagged path, a whole path kept),
-//! `telemetry` ([`Telemetry`] every tick) and `heartbeat` ([`Heartbeat`] from the host).
+//! `telemetry` ([`Telemetry`] every tick), `heartbeat` ([`Heartbeat`] from the host) and
+//! `robot` ([`RobotMessage`]: the controller's robot, kept for late joiners).
 //! Every message converts to and from the core's types with full validation: a message that
 //! fails is rejected (and counted by the controller), never applied.
 
@@ -15,8 +16,8 @@ pub use assemble::PathAssembler;
 pub use bus::{drain, refresh, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY};
 pub use knack_core as core;
 pub use wire::{
-    fault, Heartbeat, PathChunk, RuleSetMessage, Telemetry, WireError, WireRule, WireWaypoint,
-    CHUNK, FORMAT,
+    fault, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Telemetry, WireError, WireRule,
+    WireWaypoint, CHUNK, FORMAT,
 };
 
 /// CLOCK_MONOTONIC now, nanoseconds: comparable between processes on one machine.

@@ -5,10 +5,12 @@
 //! open instead of misreading bytes.
 
 use iceoryx2::prelude::ZeroCopySend;
-use knack_core::{Output, Rule, RuleKind, RuleSet, SegmentClass, Target, Waypoint, MAX_RULES};
+use knack_core::{
+    ControlParams, Output, Rule, RuleKind, RuleSet, SegmentClass, Target, Waypoint, MAX_RULES,
+};
 
 /// Wire format version carried by every message.
-pub const FORMAT: u32 = 2;
+pub const FORMAT: u32 = 3;
 /// Waypoints per path chunk.
 pub const CHUNK: usize = 256;
 
@@ -16,7 +18,7 @@ pub const CHUNK: usize = 256;
 /// 2 none (inactive).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireRule/2")]
+#[type_name("knack::WireRule/3")]
 pub struct WireRule {
     pub kind: u32,
     pub target: u32,
@@ -26,7 +28,7 @@ pub struct WireRule {
 /// A complete rule set with its sequence number (which the controller logs when it applies it).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RuleSetMessage/2")]
+#[type_name("knack::RuleSetMessage/3")]
 pub struct RuleSetMessage {
     pub format: u32,
     /// Rules used out of `rules`.
@@ -40,7 +42,7 @@ pub struct RuleSetMessage {
 /// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireWaypoint/2")]
+#[type_name("knack::WireWaypoint/3")]
 pub struct WireWaypoint {
     pub position: [f32; 3],
     pub orientation: [f32; 4],
@@ -51,7 +53,7 @@ pub struct WireWaypoint {
 /// Chunk `index` of `chunks` of tagged path `path_id` (`total` waypoints in all).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("knack::PathChunk/2")]
+#[type_name("knack::PathChunk/3")]
 pub struct PathChunk {
     pub format: u32,
     pub index: u32,
@@ -81,7 +83,7 @@ pub mod fault {
 /// What the controller did this tick; published every tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Telemetry/2")]
+#[type_name("knack::Telemetry/3")]
 pub struct Telemetry {
     pub format: u32,
     /// [`fault`] bits.
@@ -99,6 +101,8 @@ pub struct Telemetry {
     pub rule_sequence: u64,
     /// Id of the path being run (0: none yet).
     pub path_id: u64,
+    /// Fingerprint of the controller's robot (`ControlParams::fingerprint`).
+    pub robot: u64,
     pub position: [f32; 3],
     /// (w, x, y, z).
     pub orientation: [f32; 4],
@@ -113,12 +117,28 @@ pub struct Telemetry {
     pub rejected: u32,
     /// Angle between the tool axis and the untilted reference's, rad.
     pub tilt: f32,
+    pub reserved: u32,
+}
+
+/// The controller's robot, published when it starts and kept for late subscribers: the host
+/// checks it against its own before it sends anything.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
+#[type_name("knack::RobotMessage/3")]
+pub struct RobotMessage {
+    pub format: u32,
+    pub rate_hz: u32,
+    /// `ControlParams::fingerprint` of the robot.
+    pub fingerprint: u64,
+    /// `ControlParams::fields`, in order.
+    pub params: [f32; knack_core::FIELDS],
+    pub reserved: u32,
 }
 
 /// Liveness of the host, published periodically.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Heartbeat/2")]
+#[type_name("knack::Heartbeat/3")]
 pub struct Heartbeat {
     pub format: u32,
     pub reserved: u32,
@@ -142,6 +162,10 @@ pub enum WireError {
     Target { index: usize, code: u32 },
     #[error("{0}")]
     Rule(knack_core::RuleError),
+    #[error("robot: fingerprint {got:#018x} does not match its parameters' {computed:#018x}")]
+    Fingerprint { got: u64, computed: u64 },
+    #[error("robot: {0}")]
+    Robot(knack_core::ParamError),
     #[error("waypoint {index}: unknown segment code {code}")]
     Segment { index: usize, code: u32 },
     #[error("waypoint {index}: stroke {stroke} exceeds 65535")]
@@ -314,13 +338,42 @@ impl PathChunk {
     }
 }
 
+impl RobotMessage {
+    pub fn new(robot: &ControlParams) -> Self {
+        Self {
+            format: FORMAT,
+            rate_hz: robot.rate_hz,
+            fingerprint: robot.fingerprint(),
+            params: robot.fields().map(|(_, v)| v),
+            reserved: 0,
+        }
+    }
+
+    /// The robot, checked: format, fingerprint against the parameters, and the core's own
+    /// validation.
+    pub fn robot(&self) -> Result<ControlParams, WireError> {
+        check_format(self.format)?;
+        let robot = ControlParams::with_fields(self.rate_hz, self.params);
+        let computed = robot.fingerprint();
+        if computed != self.fingerprint {
+            return Err(WireError::Fingerprint {
+                got: self.fingerprint,
+                computed,
+            });
+        }
+        robot.validate().map_err(WireError::Robot)?;
+        Ok(robot)
+    }
+}
+
 impl Telemetry {
     /// Telemetry for one tick of the core (`output`) or of an idle loop (`None`) of a controller
-    /// at `rate_hz`.
-    pub fn new(loop_tick: u64, rate_hz: u32, output: Option<&Output>) -> Self {
+    /// at `rate_hz` running the robot with fingerprint `robot`.
+    pub fn new(loop_tick: u64, rate_hz: u32, robot: u64, output: Option<&Output>) -> Self {
         let mut t = Self {
             format: FORMAT,
             rate_hz,
+            robot,
             loop_tick,
             segment: 2,
             ..Self::default()

@@ -163,3 +163,35 @@ fn a_bad_chunk_discards_the_partial_path_and_keeps_the_last_good_one() {
     assert_eq!(a.push(&chunks[0]), Ok(None));
     assert_eq!(a.push(&chunks[1]), Ok(Some(2)));
 }
+
+#[test]
+fn a_robot_round_trips_and_a_bad_one_is_rejected_with_its_reason() {
+    // Invariant: the robot message carries any valid robot exactly; a damaged value, a
+    // fingerprint that does not match, another format or an invalid robot is rejected.
+    use knack_core::ControlParams;
+    use knack_shm::{RobotMessage, Telemetry};
+    assert_eq!(std::mem::size_of::<RobotMessage>(), 72, "docs/wire.md");
+    assert_eq!(std::mem::size_of::<Telemetry>(), 128, "docs/wire.md");
+    let mut robot = ControlParams::default();
+    robot.kp_linear = 1600.0;
+    robot.body.inertia = [0.4, 0.4, 0.2];
+    let m = RobotMessage::new(&robot);
+    assert_eq!(m.robot(), Ok(robot));
+    let mut damaged = m;
+    damaged.params[1] = 1601.0;
+    assert!(matches!(
+        damaged.robot(),
+        Err(WireError::Fingerprint { .. })
+    ));
+    let mut other = m;
+    other.format = FORMAT - 1;
+    assert_eq!(other.robot(), Err(WireError::Format { got: FORMAT - 1 }));
+    let mut invalid = robot;
+    invalid.body.mass = -1.0;
+    assert!(matches!(
+        RobotMessage::new(&invalid).robot(),
+        Err(WireError::Robot(knack_core::ParamError::NotPositive(
+            "body.mass"
+        )))
+    ));
+}

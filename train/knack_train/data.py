@@ -11,7 +11,7 @@ CLOUD_ARRAYS = ("points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_g
 
 @dataclass
 class Split:
-    features: np.ndarray  # [steps, 11] float32
+    features: np.ndarray  # [steps, features] float32 (manifest["features"])
     offsets: np.ndarray  # [n + 1] int64
     object: np.ndarray  # [n] int64, into this split's clouds
     classes: np.ndarray  # [n, 2] int64 (velocity, orientation): 0 straight, 1 corner, 2 none
@@ -74,7 +74,7 @@ def batches(split, batch_size, rng=None):
 
 
 def collate(split, idx):
-    """Padded features [B, T, 11], mask [B, T], the batch's unique clouds and each sample's
+    """Padded features [B, T, F], mask [B, T], the batch's unique clouds and each sample's
     index into them, classes [B, 2], values [B, 2]."""
     lengths = [split.length(i) for i in idx]
     t = max(max(lengths), 1)

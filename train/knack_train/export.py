@@ -12,7 +12,7 @@ from .data import collate
 
 INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
 OUTPUTS = ["velocity_logits", "orientation_logits", "values", "cad_embedding"]
-FORMAT = "knack-rules/3"
+FORMAT = "knack-rules/4"
 
 
 def example(split, n=3):
@@ -43,6 +43,7 @@ def export(model, manifest, split, path):
         "classes": ",".join(manifest["classes"]),
         "cloud": json.dumps(manifest["cloud"]),
         "family": manifest["spec"]["family"],
+        "robot": json.dumps(manifest["robot"]),
     }
     for k, v in meta.items():
         graph.metadata_props.add(key=k, value=v)

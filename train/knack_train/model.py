@@ -1,6 +1,6 @@
 """The paper's network (docs/design.md), narrowed to train on two CPU cores.
 
-Structure as in the paper: a 1D-conv trajectory encoder (14 -> 64 -> 128 -> 64, kernel 3,
+Structure as in the paper: a 1D-conv trajectory encoder (6 -> 64 -> 128 -> 64, kernel 3,
 ReLU, masked mean pooling; see below for the channels and the pooling per segment class); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
 LayerNorm) fed with the Rust-computed sampling and grouping indices; concatenation; a shared
 MLP (-> 64 -> 16); per rule one 3-class head and one regression value.
@@ -15,13 +15,14 @@ Input normalisation (dt and velocity z-scored with training statistics) and the 
 of the regression targets are buffers inside the graph, so the ONNX model takes raw features;
 the z-scoring is folded into the first conv (`TrajectoryEncoder.first_conv`).
 
-Added: the Rust segmentation's corner flag as an 11th feature, and three channels derived inside
-the graph from the features, z-scored like the others (14 channels into the first conv): log(dt), the speed |v|, and the lean z·v/|v| (the tool axis,
-the cross product of the two 6D columns, along the direction of travel). The steady-state speed
-factor a velocity rule sets is a ratio of speeds: log(dt) makes it a shift and |v| removes the
-direction of travel. An orientation rule tilts the tool about z × t, so its angle shows as the
-lean's sine whatever the workpiece's pose and the stroke's direction; from the raw 6D columns
-the network would have to learn that invariance from data.
+Changed inputs: the features are knack's own (host/learning/src/features.rs), computed in Rust
+and only read here: per step of 4 mm travelled, ln of its duration over the robot's time scale,
+its speed over the robot's nominal speed, the lean of the tool's spray axis along the direction
+of travel, the path's turn and the tool's spin over the step, and the Rust segmentation's corner
+flag. Every one is dimensionless and independent of the scene's pose, so a demonstration at
+another pace (on a robot that much faster), or rotated, moved or rolled about the spray axis,
+gives the same features. They are z-scored with the manifest's training statistics (the corner
+flag left raw).
 
 Segment-length normalisation (the paper's suggestion): the conv output is mean-pooled three
 times, over all steps, over the corner steps and over the straight steps (by the corner flag),
@@ -104,35 +105,24 @@ class CadEncoder(nn.Module):
         return self.head(g)
 
 
-def derived(features):
-    """The 11 raw features plus log(dt), |v| and the lean z.v/|v|: [B, T, 14]."""
-    dt = features[..., 0:1].clamp(min=1e-6)
-    v = features[..., 1:4]
-    speed = torch.sqrt((v ** 2).sum(-1, keepdim=True))
-    z = torch.cross(features[..., 4:7], features[..., 7:10], dim=-1)
-    lean = (z * v).sum(-1, keepdim=True) / speed.clamp(min=1e-6)
-    return torch.cat([features, torch.log(dt), speed, lean], -1)
-
-
-CHANNELS = 14
-CORNER = 10  # the Rust segmentation's corner flag among the features
+CORNER = -1  # the Rust segmentation's corner flag: the last feature (checked at load)
 
 
 class TrajectoryEncoder(nn.Module):
     WIDTH = 5 * 64
 
     def __init__(self, mean, std):
-        """`mean`, `std`: the 14 channels' training statistics (see `derived`)."""
+        """`mean`, `std`: the feature columns' training statistics (the manifest's)."""
         super().__init__()
         self.register_buffer("mean", torch.tensor(mean, dtype=torch.float32))
         self.register_buffer("std", torch.tensor(std, dtype=torch.float32))
-        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((CHANNELS, 64), (64, 128), (128, 64))])
+        self.convs = nn.ModuleList([nn.Conv1d(a, b, 3, padding=1) for a, b in ((len(mean), 64), (64, 128), (128, 64))])
 
     def forward(self, features, mask):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each
         # sequence computes alone (what the Rust side runs, one demonstration at a time).
         m = mask.unsqueeze(1)
-        h = torch.cat([derived(features).transpose(1, 2) * m, m], 1)
+        h = torch.cat([features.transpose(1, 2) * m, m], 1)
         h = torch.relu(nn.functional.conv1d(h, *self.first_conv(), padding=1)) * m
         for conv in self.convs[1:]:
             h = torch.relu(conv(h)) * m

@@ -19,7 +19,7 @@ from tqdm import tqdm
 from .data import batches, collate, concat, load_manifest, load_split
 from .export import export
 from .metrics import metrics
-from .model import RuleNet, derived
+from .model import RuleNet
 
 
 def value_statistics(split):
@@ -31,15 +31,29 @@ def value_statistics(split):
     return mean, std
 
 
-def feature_statistics(split, manifest):
-    """Training statistics of the 14 input channels: the manifest's (computed in Rust) for dt
-    and velocity, the 6D part and the corner flag left raw, and the derived channels measured
-    here."""
-    width = split.features.shape[1]
-    extra = derived(torch.from_numpy(split.features))[:, width:].numpy().astype(np.float64)
-    mean = list(manifest["feature_mean"]) + extra.mean(0).tolist()
-    std = list(manifest["feature_std"]) + np.maximum(extra.std(0), 1e-9).tolist()
-    return mean, std
+def feature_statistics(manifest):
+    """The feature columns' training statistics, as the Rust generator computed them (the
+    corner flag, the last column, left raw)."""
+    if manifest["features"][-1] != "corner":
+        raise SystemExit(f"the last feature must be the corner flag, the data set has {manifest['features']}")
+    return list(manifest["feature_mean"]), list(manifest["feature_std"])
+
+
+def turned(cloud, rng):
+    """The batch's clouds, each turned by a random element of its principal frame's ambiguity
+    (host/geometry/src/cloud.rs): a rotation about the third axis by any angle, then half the
+    time a half turn about the first. Distances are kept, so the Rust sampling and grouping
+    indices stay valid."""
+    points = cloud["points"]
+    angles = rng.uniform(0, 2 * np.pi, len(points))
+    flips = np.where(rng.random(len(points)) < 0.5, -1.0, 1.0)
+    c, s = np.cos(angles), np.sin(angles)
+    rot = np.zeros((len(points), 3, 3))
+    rot[:, 0, 0], rot[:, 0, 1], rot[:, 1, 0], rot[:, 1, 1] = c, -s, s, c
+    rot[:, 2, 2] = 1.0
+    rot = rot @ np.stack([np.diag([1.0, f, f]) for f in flips])
+    turned = torch.einsum("bij,bnj->bni", torch.from_numpy(rot).float(), points)
+    return {**cloud, "points": turned}
 
 
 def predict(model, split, batch_size=64):
@@ -75,7 +89,7 @@ def train(args):
     manifest = load_manifest(args.data)
     tr, va, te = (load_split(args.data, s) for s in ("train", "val", "test"))
     vmean, vstd = value_statistics(tr)
-    fmean, fstd = feature_statistics(tr, manifest)
+    fmean, fstd = feature_statistics(manifest)
     model = RuleNet(fmean, fstd, vmean, vstd)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-2)
     steps = args.epochs * len(batches(tr, args.batch_size))
@@ -90,7 +104,7 @@ def train(args):
                    disable=not sys.stderr.isatty())
         for idx in bar:
             x, mask, cloud, inverse, classes, values = collate(tr, idx)
-            cad = model.cad(**cloud)[inverse]
+            cad = model.cad(**turned(cloud, rng))[inverse]
             v, o, z = model.heads(model.trajectory(x, mask), cad)
             target = (values - model.value_mean) / model.value_std
             active = (classes != 2).float()

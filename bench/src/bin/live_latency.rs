@@ -45,8 +45,6 @@ fn main() -> Result<()> {
     let child = Command::new(&exe)
         .args([
             "controller",
-            "--rate-hz",
-            "1000",
             "--cpu",
             "1",
             "--service",

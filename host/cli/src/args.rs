@@ -24,16 +24,93 @@ impl ModelArg {
     }
 }
 
+/// The unit of a demonstration's times.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TimeUnit {
+    /// Seconds.
+    S,
+    /// Milliseconds.
+    Ms,
+}
+
+/// How a demonstration file was recorded: its units and the robot it ran on.
+#[derive(Args, Clone, Debug)]
+pub struct RecordingArgs {
+    /// Unit of the demonstration's times: s or ms [default: s].
+    #[arg(
+        long,
+        value_enum,
+        value_name = "UNIT",
+        default_value = "s",
+        hide_default_value = true
+    )]
+    pub time_unit: TimeUnit,
+}
+
+/// Reads a demonstration with its declared units into seconds and metres, and warns on
+/// standard error (`<command>: warning: ...`) when its pace is far from `robot`'s.
+pub fn read_demonstration(
+    file: &Path,
+    units: UnitsArg,
+    recording: &RecordingArgs,
+    robot: &knack_core::ControlParams,
+    command: &str,
+) -> Result<(Vec<knack_formats::Sample>, knack_learning::features::Pace)> {
+    let mut demo = knack_formats::read_trajectory_csv(file)?;
+    let metres = match units.units {
+        Some(LengthUnit::Mm) => 1e-3,
+        _ => 1.0,
+    };
+    let seconds = match recording.time_unit {
+        TimeUnit::Ms => 1e-3,
+        TimeUnit::S => 1.0,
+    };
+    for s in &mut demo {
+        s.position *= metres;
+        s.t *= seconds;
+    }
+    let pace = knack_learning::features::Pace::of(robot);
+    let features = knack_learning::features::features(
+        &knack_learning::features::resample(demo.iter().copied()),
+        pace,
+    );
+    if let Some(warning) = knack_learning::features::pace_warning(&features, pace) {
+        eprintln!("{command}: warning: {}: {warning}", file.display());
+    }
+    Ok((demo, pace))
+}
+
 /// A demonstration and the workpiece it was made on.
 #[derive(Args, Clone, Debug)]
 pub struct DemonstrationArgs {
-    /// Demonstration trajectory CSV: columns t,x,y,z,qw,qx,qy,qz first (seconds, metres,
-    /// quaternion w-first); knack's own trajectory CSV qualifies.
+    /// Demonstration trajectory CSV: columns t,x,y,z,qw,qx,qy,qz first (seconds or see
+    /// --time-unit, metres, quaternion w-first), recorded on the robot of --robot; knack's
+    /// own trajectory CSV qualifies.
     #[arg(long, value_name = "TRAJ.csv")]
     pub demo: PathBuf,
     /// The demonstration's workpiece mesh (.obj or .stl, metres).
     #[arg(long, value_name = "PART.obj")]
     pub demo_cad: PathBuf,
+    #[command(flatten)]
+    pub recording: RecordingArgs,
+}
+
+impl DemonstrationArgs {
+    /// The demonstration (in seconds and metres, its pace checked against `robot`'s, which it
+    /// was recorded on) and its workpiece.
+    pub fn read(
+        &self,
+        robot: &knack_core::ControlParams,
+        command: &str,
+    ) -> Result<(
+        Vec<knack_formats::Sample>,
+        knack_formats::Mesh,
+        knack_learning::features::Pace,
+    )> {
+        let metres = UnitsArg { units: None };
+        let (demo, pace) = read_demonstration(&self.demo, metres, &self.recording, robot, command)?;
+        Ok((demo, knack_formats::read_mesh(&self.demo_cad)?, pace))
+    }
 }
 
 /// The robot that runs (or ran) the controller.
@@ -58,22 +135,6 @@ impl RobotArg {
             file.display(),
             knack_formats::describe_robot(&params)
         );
-        Ok(params)
-    }
-
-    /// The robot with its rate replaced by `rate_hz` when given, validated again.
-    pub fn params_at(
-        &self,
-        command: &str,
-        rate_hz: Option<u32>,
-    ) -> Result<knack_core::ControlParams> {
-        let mut params = self.params(command)?;
-        if let Some(rate) = rate_hz {
-            params.rate_hz = rate;
-            params
-                .validate()
-                .with_context(|| format!("the robot at --rate-hz {rate}"))?;
-        }
         Ok(params)
     }
 }

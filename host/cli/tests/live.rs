@@ -151,7 +151,7 @@ fn bus_name(test: &str) -> String {
 }
 
 fn controller(bus: &str, extra: &[&str]) -> Proc {
-    let mut args = vec!["controller", "--service", bus, "--rate-hz", "1000"];
+    let mut args = vec!["controller", "--service", bus];
     args.extend_from_slice(extra);
     Proc::spawn(&args)
 }
@@ -437,4 +437,40 @@ fn the_controllers_log_replays_offline_to_a_bit_identical_trajectory() {
         compared += 1;
     }
     assert!(compared > 1000);
+}
+
+#[test]
+fn the_host_refuses_a_controller_that_runs_another_robot() {
+    // Invariant: a host and a controller with different robot files never run a path
+    // together: the host names the first differing field and sends nothing; every telemetry
+    // sample carries the controller's robot.
+    let s = Setup::new();
+    let bus = bus_name("robot");
+    let paint_line = concat!(env!("CARGO_MANIFEST_DIR"), "/../../robots/paint-line.toml");
+    let mut ctl = controller(&bus, &["--robot", paint_line]);
+    let mut watch = Watch::new(&bus);
+    let idle = watch.until("the controller idling", |t| t.loop_tick > 10);
+    let robot = knack_formats::read_robot(Path::new(paint_line)).expect("robot file");
+    assert_eq!(idle.robot, robot.fingerprint());
+    let out = s.host(&bus, &["--timeout", "30"]).wait();
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success()
+            && text.contains(
+                "the controller runs another robot: its lookahead is 0.05, this host's is 0.02"
+            ),
+        "{text}"
+    );
+    std::thread::sleep(Duration::from_millis(100));
+    let after = watch.until("telemetry after the host left", |t| {
+        t.loop_tick > idle.loop_tick + 100
+    });
+    assert_eq!(after.path_id, 0, "no path reached the controller");
+    assert_ne!(after.faults & fault::NO_PATH, 0);
+    let report = ctl.stop();
+    assert_eq!(
+        report["rules_applied"].as_array().map(Vec::len),
+        Some(0),
+        "{report}"
+    );
 }

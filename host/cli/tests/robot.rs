@@ -112,19 +112,14 @@ fn a_rate_too_low_for_the_robot_names_the_stiff_mode() {
         "x,y,z,qw,qx,qy,qz,stroke\n0,0,0,0,1,0,0,0\n0.1,0,0,0,1,0,0,0\n",
     )
     .unwrap();
-    let out = knack(&[
-        "simulate",
-        "--path",
-        path.to_str().unwrap(),
-        "--robot",
-        &preset("paint-line.toml"),
-        "--rate-hz",
-        "20",
-    ]);
+    let slow = dir.path().join("slow.toml");
+    let paint_line = std::fs::read_to_string(preset("paint-line.toml")).unwrap();
+    std::fs::write(&slow, paint_line.replace("rate_hz = 1000", "rate_hz = 20")).unwrap();
+    let out = knack(&["simulate", "--path", path.to_str().unwrap(), "--robot", slow.to_str().unwrap()]);
     assert!(!out.status.success());
     let text = stderr(&out);
     assert!(
-        text.contains("--rate-hz 20") && text.contains("too stiff"),
+        text.contains("slow.toml") && text.contains("too stiff for rate_hz"),
         "{text}"
     );
 }

@@ -45,6 +45,14 @@ impl Default for CloudSpec {
 }
 
 /// A sampled, normalised cloud and its indices.
+///
+/// The points are in the cloud's own principal frame: centred on their mean, axes along the
+/// principal directions by decreasing spread, each of the first two pointing where the
+/// points' third moment along it is positive, the third completing a right-handed frame, and
+/// scaled into the unit sphere. So a workpiece rotated or moved anywhere in the world gives
+/// the same cloud, up to the frame's ambiguities: axes of equal spread (a square plate's two
+/// in-plane axes) and signs where the third moment vanishes (a symmetric part). The trainer
+/// augments the clouds with exactly those ambiguities (MODELS.md, "Pose").
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cloud {
     /// Points centred on their mean and scaled into the unit sphere.
@@ -99,10 +107,12 @@ fn surface_samples(mesh: &Mesh, count: usize, seed: u64) -> Vec<[f64; 3]> {
 fn normalised(points: &[[f64; 3]]) -> Vec<[f32; 3]> {
     let n = points.len().max(1) as f64;
     let mean = [0, 1, 2].map(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
-    let centred: Vec<[f64; 3]> = points
+    let centred: Vec<nalgebra::Vector3<f64>> = points
         .iter()
-        .map(|p| [0, 1, 2].map(|k| p[k] - mean[k]))
+        .map(|p| nalgebra::Vector3::from([0, 1, 2].map(|k| p[k] - mean[k])))
         .collect();
+    let frame = principal_frame(&centred);
+    let centred: Vec<[f64; 3]> = centred.iter().map(|p| (frame * p).into()).collect();
     let radius = centred
         .iter()
         .map(|p| (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt())
@@ -112,6 +122,28 @@ fn normalised(points: &[[f64; 3]]) -> Vec<[f32; 3]> {
         .iter()
         .map(|p| p.map(|c| (c * scale) as f32))
         .collect()
+}
+
+/// The rotation into the principal frame of centred points (see [`Cloud`]): its rows are the
+/// frame's axes.
+fn principal_frame(centred: &[nalgebra::Vector3<f64>]) -> nalgebra::Matrix3<f64> {
+    let covariance = centred
+        .iter()
+        .fold(nalgebra::Matrix3::zeros(), |c, p| c + p * p.transpose());
+    let eigen = nalgebra::SymmetricEigen::new(covariance);
+    let mut order = [0, 1, 2];
+    order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+    let oriented = |k: usize| {
+        let axis: nalgebra::Vector3<f64> = eigen.eigenvectors.column(order[k]).into();
+        let skew: f64 = centred.iter().map(|p| p.dot(&axis).powi(3)).sum();
+        if skew < 0.0 {
+            -axis
+        } else {
+            axis
+        }
+    };
+    let (x, y) = (oriented(0), oriented(1));
+    nalgebra::Matrix3::from_rows(&[x.transpose(), y.transpose(), x.cross(&y).transpose()])
 }
 
 fn distance2(a: &[f32; 3], b: &[f32; 3]) -> f32 {
@@ -189,5 +221,38 @@ mod tests {
         distinct.sort();
         distinct.dedup();
         assert_eq!(distinct.len(), 512, "farthest points are distinct");
+    }
+
+    /// Invariant: a workpiece rotated by any rotation and moved anywhere gives the same
+    /// cloud (to float precision) when its principal frame is unambiguous: an L-shape, whose
+    /// spreads differ and whose third moments do not vanish.
+    #[test]
+    fn clouds_do_not_depend_on_the_workpiece_pose() {
+        use rand::Rng;
+        let mesh = workpiece(Family::Lshape, 5).mesh;
+        let spec = CloudSpec::default();
+        let base = spec.cloud(&mesh, 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for _ in 0..20 {
+            let axis = nalgebra::Vector3::new(
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+                rng.random::<f64>() - 0.5,
+            );
+            let rotation = nalgebra::Rotation3::new(axis.normalize() * rng.random_range(0.0..3.14));
+            let shift = nalgebra::Vector3::new(rng.random_range(-20.0..20.0), 5.0, -3.0);
+            let mut moved = mesh.clone();
+            for v in &mut moved.vertices {
+                *v = (rotation * nalgebra::Vector3::from(*v) + shift).into();
+            }
+            let cloud = spec.cloud(&moved, 3);
+            let worst = cloud
+                .points
+                .iter()
+                .zip(&base.points)
+                .map(|(a, b)| distance2(a, b).sqrt())
+                .fold(0.0, f32::max);
+            assert!(worst < 1e-4, "moved cloud off by {worst}");
+        }
     }
 }

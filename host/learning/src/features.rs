@@ -3,10 +3,23 @@
 //! A demonstration is resampled by distance travelled: a sample every [`SAMPLE_SPACING`] metres
 //! of tool motion (plus the first and the last), so that slow and fast executions of one path
 //! give sequences of the same length and the time step itself carries the speed. Features are
-//! forward differences between consecutive samples, [`FEATURES`] per step:
-//! `[dt, vx, vy, vz, R00, R10, R20, R01, R11, R21, corner]` — seconds, m/s, the first two
-//! columns of the rotation matrix at the step's start (Zhou et al.'s 6D representation), and
-//! 1 where the segmentation of the demonstration's own positions calls the step a corner.
+//! forward differences between consecutive samples, [`FEATURES`] per step, every one of them
+//! dimensionless and independent of the scene's pose:
+//!
+//! | column | what |
+//! | --- | --- |
+//! | `log_time` | ln of the step's duration over the robot's time scale ([`Pace::time_scale`]: the time one [`SAMPLE_SPACING`] takes at the robot's nominal speed) |
+//! | `speed` | the step's speed over the robot's nominal speed |
+//! | `lean` | the tool axis's component along the direction of travel (the sine of the lean an orientation rule sets; positive when the axis leans forwards) |
+//! | `turn` | the angle between this step's direction of travel and the previous step's, radians |
+//! | `spin` | the angle the tool turns through over the step, radians (about any axis) |
+//! | `corner` | 1 where the segmentation of the demonstration's own positions calls the step a corner |
+//!
+//! Dividing by the robot's own speed and time scale makes the same demonstration at another
+//! pace, on a robot that is that much faster, give the same features; reading only lengths,
+//! angles and dot products between the path's own directions and the tool's spray axis makes
+//! any rotation or translation of the scene, and any roll of the tool about its spray axis,
+//! give the same features (docs/design.md#features).
 
 use knack_core::{SegmentClass, Vec3};
 use knack_formats::Sample;
@@ -15,14 +28,36 @@ use knack_geometry::Segmenter;
 /// Distance travelled between two resampled points, metres.
 pub const SAMPLE_SPACING: f32 = 0.004;
 /// Width of a feature vector.
-pub const FEATURES: usize = 11;
+pub const FEATURES: usize = 6;
 /// The feature names, in column order (the model's metadata and the dataset manifest carry them).
-pub const FEATURE_NAMES: [&str; FEATURES] = [
-    "dt", "vx", "vy", "vz", "r00", "r10", "r20", "r01", "r11", "r21", "corner",
-];
+pub const FEATURE_NAMES: [&str; FEATURES] = ["log_time", "speed", "lean", "turn", "spin", "corner"];
 
-/// The column of the corner flag (1 on steps the segmentation calls corners, else 0).
-pub const CORNER_FLAG: usize = 10;
+/// The column of the speed over the nominal speed.
+pub const SPEED: usize = 1;
+/// The column of the lean's sine.
+pub const LEAN: usize = 2;
+/// The column of the corner flag (1 on steps the segmentation calls corners, else 0), the last.
+pub const CORNER_FLAG: usize = 5;
+
+/// The pace a demonstration is measured against: the nominal speed of the robot it ran on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pace {
+    /// Metres per second (`ControlParams::nominal_speed`).
+    pub nominal_speed: f32,
+}
+
+impl Pace {
+    pub fn of(robot: &knack_core::ControlParams) -> Self {
+        Self {
+            nominal_speed: robot.nominal_speed(),
+        }
+    }
+
+    /// Seconds one [`SAMPLE_SPACING`] takes at the nominal speed.
+    pub fn time_scale(&self) -> f64 {
+        f64::from(SAMPLE_SPACING) / f64::from(self.nominal_speed)
+    }
+}
 
 /// Keeps a sample each time the tool has moved [`SAMPLE_SPACING`] since the last kept one.
 #[derive(Clone, Debug, Default)]
@@ -59,38 +94,85 @@ pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
     r.finish()
 }
 
-/// The features of a resampled trajectory: one row per consecutive pair.
-pub fn features(samples: &[Sample]) -> Vec<[f32; FEATURES]> {
+/// The features of a resampled trajectory at `pace`: one row per consecutive pair.
+pub fn features(samples: &[Sample], pace: Pace) -> Vec<[f32; FEATURES]> {
     let points: Vec<[f64; 3]> = samples
         .iter()
         .map(|s| s.position.map(f64::from).into())
         .collect();
     let classes = Segmenter::default().segment(&points, &vec![0; points.len()]);
+    let direction = |a: &[f64; 3], b: &[f64; 3]| {
+        let d = nalgebra::Vector3::from([0, 1, 2].map(|k| b[k] - a[k]));
+        d / d.norm().max(1e-12)
+    };
+    let mut previous = None;
     samples
         .windows(2)
+        .zip(points.windows(2))
         .zip(classes)
-        .map(|(w, class)| {
+        .map(|((w, p), class)| {
             let (a, b) = (&w[0], &w[1]);
-            let dt = (b.t - a.t) as f32;
-            let v = (b.position - a.position) / dt;
-            let r = a.orientation.to_rotation_matrix();
-            let m = r.matrix();
-            let corner = f32::from(u8::from(class == SegmentClass::Corner));
+            let dt = (b.t - a.t).max(1e-12);
+            let length = (b.position - a.position).map(f64::from).norm();
+            let u = direction(&p[0], &p[1]);
+            let axis = (a.orientation * Vec3::z()).map(f64::from);
+            let turn = previous.map_or(0.0, |v: nalgebra::Vector3<f64>| angle(&v, &u));
+            previous = Some(u);
+            let corner = f64::from(u8::from(class == SegmentClass::Corner));
             [
-                dt,
-                v.x,
-                v.y,
-                v.z,
-                m[(0, 0)],
-                m[(1, 0)],
-                m[(2, 0)],
-                m[(0, 1)],
-                m[(1, 1)],
-                m[(2, 1)],
+                (dt / pace.time_scale()).ln(),
+                length / dt / f64::from(pace.nominal_speed),
+                axis.dot(&u),
+                turn,
+                spin(a, b),
                 corner,
             ]
+            .map(|x| x as f32)
         })
         .collect()
+}
+
+/// The angle between two unit vectors, precise at small angles.
+fn angle(a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> f64 {
+    a.cross(b).norm().atan2(a.dot(b))
+}
+
+/// The angle of the rotation from `a`'s orientation to `b`'s, precise at small angles.
+fn spin(a: &Sample, b: &Sample) -> f64 {
+    let q = (a.orientation.inverse() * b.orientation).into_inner();
+    let q = q.cast::<f64>();
+    2.0 * q.imag().norm().atan2(q.w.abs())
+}
+
+/// A warning when a demonstration's straights run far from what `pace`'s robot can do with a
+/// velocity rule (its range, 0.1 to 3 times the nominal speed, with a margin of 2 either side):
+/// naming both speeds, and a hint where the ratio is that of a unit mistaken (positions in
+/// millimetres read as metres, times in milliseconds read as seconds). `None` when the
+/// demonstration's pace is in range, or it has no straight steps.
+pub fn pace_warning(features: &[[f32; FEATURES]], pace: Pace) -> Option<String> {
+    let mut speeds: Vec<f32> = features
+        .iter()
+        .filter(|f| f[CORNER_FLAG] == 0.0)
+        .map(|f| f[SPEED])
+        .collect();
+    speeds.sort_by(f32::total_cmp);
+    let ratio = *speeds.get(speeds.len() / 2)?;
+    let (lo, hi) = knack_core::RuleKind::VelocityScale.range();
+    if (lo / 2.0..=hi * 2.0).contains(&ratio) {
+        return None;
+    }
+    let hint = if ratio > 300.0 {
+        "; the positions look like millimetres (declare them: --units mm)"
+    } else if ratio < 1.0 / 300.0 {
+        "; the times look like milliseconds (declare them: --time-unit ms)"
+    } else {
+        "; was it recorded on another robot? (declare it: --robot)"
+    };
+    Some(format!(
+        "the demonstration's straights run at {:.4} m/s, {ratio:.3} times the robot's nominal speed of {:.4} m/s, outside what a velocity rule does ({lo} to {hi} times){hint}",
+        ratio * pace.nominal_speed,
+        pace.nominal_speed
+    ))
 }
 
 /// Largest spread of the middle 40 % of a steady-state reading (speed factor, or radians) for
@@ -123,27 +205,21 @@ fn settled_straights(features: &[[f32; FEATURES]]) -> Vec<bool> {
 
 /// What a demonstration shows on its straight steps (corner flag 0, away from corners by
 /// [`SETTLING_STEPS`]), read from its features:
-/// the median speed over `nominal_speed`, and the median lean of the tool (the angle between
-/// its axis z, the cross product of the two 6D columns, and the plane normal to the direction
-/// of travel: positive when z leans along it, the orientation rule's sign). On straights the
+/// the median speed (over the nominal speed), and the median lean of the tool (the angle between
+/// its spray axis and the plane normal to the direction of travel: positive when the axis leans
+/// along it, the orientation rule's sign). On straights the
 /// controller settles, so where a rule acts there these are its value: knack-core holds a
 /// velocity rule's speed and an orientation rule's tilt closely in steady state. Each reading
 /// is given only where the straights did settle: the middle 40 % of the steps within
 /// [`SETTLED_SPREAD`]. Short, fast demonstrations do not (the tool's tilt is underdamped and
 /// swings over a whole L-shape arm at three times the nominal speed), nor do short straights
 /// (a T-shape's stem). How close the readings come on the test sets is in MODELS.md.
-pub fn straight_steady_state(features: &[[f32; FEATURES]], nominal_speed: f32) -> [Option<f32>; 2] {
+pub fn straight_steady_state(features: &[[f32; FEATURES]]) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
         .zip(settled_straights(features))
         .filter(|(_, keep)| *keep)
-        .map(|(f, _)| {
-            let v = Vec3::new(f[1], f[2], f[3]);
-            let z = Vec3::new(f[4], f[5], f[6]).cross(&Vec3::new(f[7], f[8], f[9]));
-            let speed = v.norm();
-            let lean = (z.dot(&v) / speed.max(1e-6)).clamp(-1.0, 1.0).asin();
-            (speed / nominal_speed, lean)
-        })
+        .map(|(f, _)| (f[SPEED], f[LEAN].clamp(-1.0, 1.0).asin()))
         .unzip();
     [settled(speeds), settled(leans)]
 }
@@ -172,11 +248,27 @@ mod tests {
         });
         let kept = resample(samples);
         assert_eq!(kept.len(), 11, "0.04 m at 4 mm, plus the start");
-        let f = features(&kept);
+        let f = features(
+            &kept,
+            Pace {
+                nominal_speed: 0.02,
+            },
+        );
         assert_eq!(f.len(), 10);
         for row in &f {
-            assert!((row[1] - 0.04).abs() < 1e-3, "{row:?}");
-            assert_eq!(&row[4..], &[1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0], "straight");
+            assert!(
+                (row[SPEED] - 2.0).abs() < 1e-3,
+                "twice the nominal speed: {row:?}"
+            );
+            assert!(
+                (row[0] - 0.5f32.ln()).abs() < 1e-3,
+                "half the time scale: {row:?}"
+            );
+            assert_eq!(
+                &row[LEAN..],
+                &[0.0, 0.0, 0.0, 0.0],
+                "straight, no lean, no spin"
+            );
         }
     }
 }

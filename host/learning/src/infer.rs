@@ -18,10 +18,10 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, resample, straight_steady_state, FEATURES, FEATURE_NAMES, SAMPLE_SPACING,
+    features, resample, straight_steady_state, Pace, FEATURES, FEATURE_NAMES, SAMPLE_SPACING,
 };
 use crate::labels::target_of;
-use knack_core::{ControlParams, Rule, RuleKind, Target};
+use knack_core::{Rule, RuleKind, Target};
 use knack_formats::{Mesh, Sample};
 use knack_geometry::{Cloud, CloudSpec};
 use std::collections::HashMap;
@@ -30,7 +30,7 @@ use std::sync::Mutex;
 use tract_onnx::prelude::*;
 
 /// The model format this build reads (written by `train/knack_train/export.py`).
-pub const FORMAT: &str = "knack-rules/3";
+pub const FORMAT: &str = "knack-rules/4";
 const INPUTS: [&str; 7] = [
     "features",
     "mask",
@@ -77,6 +77,16 @@ pub struct RuleModel {
     plans: Mutex<HashMap<usize, Plan>>,
     cloud: CloudSpec,
     family: String,
+    robot: TrainedRobot,
+}
+
+/// The robot a model's training demonstrations ran on, from its metadata.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize)]
+pub struct TrainedRobot {
+    /// `ControlParams::fingerprint`, 16 hex digits.
+    pub fingerprint: String,
+    pub nominal_speed_m_s: f32,
+    pub params: knack_core::ControlParams,
 }
 
 /// A workpiece's CAD embedding, as [`RuleModel::embed`] computed it.
@@ -163,6 +173,8 @@ impl RuleModel {
         }
         let cloud: CloudSpec = serde_json::from_str(&get("cloud")?)
             .map_err(|e| incompatible(format!("metadata `cloud`: {e}")))?;
+        let robot: TrainedRobot = serde_json::from_str(&get("robot")?)
+            .map_err(|e| incompatible(format!("metadata `robot`: {e}")))?;
         let model = onnx
             .model_for_proto_model(&proto)
             .map_err(|e| unreadable(format!("{e:#}")))?;
@@ -214,6 +226,7 @@ impl RuleModel {
             plans: Mutex::default(),
             cloud,
             family: get("family")?,
+            robot,
         };
         // A graph that cannot be planned fails here, not at the first demonstration.
         model
@@ -251,16 +264,22 @@ impl RuleModel {
         &self.family
     }
 
-    /// The rules a demonstration shows on its workpiece: resampled, turned into features, the
-    /// workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and inferred. Every command that
-    /// infers from a demonstration goes through here.
+    /// The robot the model's training demonstrations ran on.
+    pub fn trained_robot(&self) -> &TrainedRobot {
+        &self.robot
+    }
+
+    /// The rules a demonstration, recorded at `pace`, shows on its workpiece: resampled,
+    /// turned into features, the workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and
+    /// inferred. Every command that infers from a demonstration goes through here.
     pub fn infer_demonstration(
         &self,
         demo: &[Sample],
         cad: &Mesh,
+        pace: Pace,
     ) -> Result<Inference, ModelError> {
         let cloud = self.cloud.cloud(cad, CLOUD_SEED);
-        self.infer(&features(&resample(demo.iter().copied())), &cloud)
+        self.infer(&features(&resample(demo.iter().copied()), pace), &cloud)
     }
 
     /// Rules from one demonstration's features and its workpiece's cloud.
@@ -337,9 +356,7 @@ impl RuleModel {
             values.first().copied().unwrap_or(1.0),
             values.get(1).copied().unwrap_or(0.0),
         ];
-        // The demonstrations were recorded at the controller's default gains, as the training
-        // data were (the features carry absolute speeds).
-        let steady = straight_steady_state(features, ControlParams::default().nominal_speed());
+        let steady = straight_steady_state(features);
         let rule = |kind: RuleKind, class: usize, k: usize| {
             let target = target_of(class);
             let (lo, hi) = kind.range();

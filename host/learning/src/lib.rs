@@ -13,6 +13,7 @@ pub mod features;
 pub mod infer;
 pub mod labels;
 pub mod metrics;
+pub mod scene;
 pub mod transfer;
 
 pub use infer::{Inference, ModelError, RuleModel};

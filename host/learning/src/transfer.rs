@@ -122,8 +122,8 @@ pub enum TransferError {
     Rules(knack_core::RuleError),
 }
 
-/// Infers the rules of `demo` on `demo_cad` and runs `path` (already tagged) with them on
-/// the robot `params`.
+/// Infers the rules of `demo` on `demo_cad`, recorded on the robot `params`, and runs `path`
+/// (already tagged) with them on the same robot.
 pub fn transfer<const N: usize>(
     model: &RuleModel,
     demo: &[Sample],
@@ -131,7 +131,7 @@ pub fn transfer<const N: usize>(
     path: &Path<N>,
     params: ControlParams,
 ) -> Result<(Inference, Vec<Output>), TransferError> {
-    let inferred = model.infer_demonstration(demo, demo_cad)?;
+    let inferred = model.infer_demonstration(demo, demo_cad, crate::features::Pace::of(&params))?;
     let rules = RuleSet::new(&inferred.rules).map_err(TransferError::Rules)?;
     let outputs = simulate_all(path, &rules, params, None)?;
     Ok((inferred, outputs))

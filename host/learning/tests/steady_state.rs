@@ -5,6 +5,7 @@ use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::dataset::demonstrate;
 use knack_learning::features::{features, straight_steady_state};
+use knack_learning::features::{Pace, FEATURES, LEAN, SPEED};
 use knack_live::host_path;
 
 fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
@@ -16,7 +17,7 @@ fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
         knack_core::ControlParams::default(),
     )
     .unwrap();
-    straight_steady_state(&features(&demo), ControlParams::default().nominal_speed())
+    straight_steady_state(&features(&demo, Pace::of(&ControlParams::default())))
 }
 
 fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {
@@ -77,12 +78,13 @@ fn rules_on_corners_leave_the_straights_at_nominal() {
 
 #[test]
 fn no_reading_without_settled_straights() {
-    assert_eq!(straight_steady_state(&[[0.1; 11]; 3], 0.04), [None, None]);
-    let mut swinging = [[0.004, 0.04, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0]; 8];
+    assert_eq!(straight_steady_state(&[[0.1; FEATURES]; 3]), [None, None]);
+    let mut swinging = [[0.0; FEATURES]; 8];
     for (i, f) in swinging.iter_mut().enumerate() {
-        f[1] = 0.04 * (1.0 + 0.1 * i as f32);
+        f[SPEED] = 1.0 + 0.1 * i as f32;
+        f[LEAN] = 0.0;
     }
-    let [speed, tilt] = straight_steady_state(&swinging, 0.04);
+    let [speed, tilt] = straight_steady_state(&swinging);
     assert_eq!(
         speed, None,
         "speeds 1.0 to 1.7 of nominal are no steady state"

@@ -18,8 +18,8 @@ use crate::LiveError;
 use heapless::spsc::{Consumer, Queue};
 use knack_core::{ControlParams, Fnv64, RuleSet};
 use knack_shm::{
-    drain, fault, send, Bus, Heartbeat, PathAssembler, PathChunk, RuleSetMessage, ShmError, Sub,
-    Telemetry, WireError, PATH_CAPACITY,
+    drain, fault, refresh, send, Bus, Heartbeat, PathAssembler, PathChunk, RobotMessage,
+    RuleSetMessage, ShmError, Sub, Telemetry, WireError, PATH_CAPACITY,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -123,6 +123,8 @@ pub struct ControllerLoop {
     paths_applied: Vec<(u64, u64)>,
     latency_us: Vec<f64>,
     stalled_at: Option<u64>,
+    /// The robot's fingerprint, which every telemetry sample carries.
+    robot: u64,
 }
 
 impl ControllerLoop {
@@ -156,6 +158,7 @@ impl ControllerLoop {
             paths_applied: Vec::with_capacity(LOG),
             latency_us: Vec::with_capacity(LOG),
             stalled_at: None,
+            robot: settings.params.fingerprint(),
         })
     }
 
@@ -213,7 +216,7 @@ impl ControllerLoop {
             self.digest.write_output(o);
         }
         let rate = self.settings.params.rate_hz;
-        let mut t = Telemetry::new(self.loop_tick, rate, output.as_ref());
+        let mut t = Telemetry::new(self.loop_tick, rate, self.robot, output.as_ref());
         t.rule_sequence = self.running.rule_sequence();
         t.path_id = self.running.path_id();
         t.rejected = self.rejected;
@@ -301,7 +304,7 @@ pub fn run(
         let publisher = std::thread::Builder::new()
             .name("telemetry".into())
             .stack_size(PUBLISHER_STACK)
-            .spawn_scoped(scope, || publish(&settings.service, consumer, &finished))
+            .spawn_scoped(scope, || publish(settings, consumer, &finished))
             .map_err(|e| LiveError::Publisher(e.to_string()))?;
         let realtime = realtime_setup(settings.cpu, settings.priority);
         for line in &realtime {
@@ -346,17 +349,20 @@ const PUBLISHER_STACK: usize = 256 * 1024;
 /// Pause of the publisher between two looks at the queue.
 const PUBLISH_POLL: Duration = Duration::from_micros(100);
 
-/// The publisher thread: sends what the loop queued until the loop has finished and the queue
-/// is empty.
+/// The publisher thread: publishes the robot (and hands it to every host that connects
+/// later), and sends what the loop queued until the loop has finished and the queue is empty.
 fn publish(
-    service: &str,
+    settings: &Settings,
     mut queue: Consumer<'_, Telemetry>,
     finished: &AtomicBool,
 ) -> Result<(), LiveError> {
-    let bus = Bus::open(service)?;
+    let bus = Bus::open(&settings.service)?;
     let telemetry = bus.telemetry_publisher()?;
+    let robot = bus.robot_publisher()?;
+    send(&robot, RobotMessage::new(&settings.params))?;
     loop {
         let last = finished.load(Ordering::Relaxed);
+        refresh(&robot)?;
         while let Some(t) = queue.dequeue() {
             send(&telemetry, t)?;
         }

@@ -4,10 +4,11 @@
 
 use crate::realtime::now_ns;
 use crate::{host_path, LiveError};
-use knack_core::{RuleSet, Waypoint};
+use knack_core::{ControlParams, RuleSet, Waypoint};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_shm::{
-    drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry, FORMAT,
+    drain, refresh, send, Bus, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Sub, Telemetry,
+    FORMAT,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -18,6 +19,8 @@ pub struct Feed {
     pub service: String,
     pub path: Vec<Waypoint>,
     pub rules: RuleSet,
+    /// The robot the controller must be running: nothing is sent to one that runs another.
+    pub robot: ControlParams,
     /// Publish `.1` as the next rule set `.0` after the path was published.
     pub update: Option<(Duration, RuleSet)>,
     /// Stop once the controller reports the path done under the last rule set sent.
@@ -52,11 +55,15 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     let heartbeat_out = bus.heartbeat_publisher()?;
     let telemetry_in = bus.telemetry_subscriber()?;
     let path = host_path(&feed.path)?;
+    let started = Instant::now();
+    let robot = bus.robot_subscriber()?;
+    if !same_robot(&robot, &feed.robot, feed.timeout, stop)? {
+        return Ok(Fed::default());
+    }
     let mut fed = Fed {
         path_id: path.fingerprint().max(1),
         ..Fed::default()
     };
-    let started = Instant::now();
     let mut beat = 0u64;
     let mut next_beat = started;
     let mut pending: Vec<(u64, u64)> = Vec::new();
@@ -86,7 +93,9 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
             last_sequence += 1;
             publish(last_sequence, &rules, &mut fed, &mut pending)?;
         }
+        let mut other_robot = false;
         drain(&telemetry_in, |t| {
+            other_robot |= t.robot != feed.robot.fingerprint();
             pending.retain(|&(sequence, sent)| {
                 if t.rule_sequence == sequence {
                     let rtt = now_ns().saturating_sub(sent) as f64 / 1000.0;
@@ -105,6 +114,16 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
             fed.telemetry.push(t);
             heard = Some(Instant::now());
         })?;
+        if other_robot {
+            // A controller restarted with another robot: name the difference (its robot
+            // message follows its first telemetry).
+            same_robot(&robot, &feed.robot, CONTROLLER_SILENCE, stop)?;
+            return Err(LiveError::OtherRobot {
+                field: "fingerprint",
+                ours: format!("{:#018x}", feed.robot.fingerprint()),
+                theirs: "another in its telemetry".into(),
+            });
+        }
         if heard.is_some_and(|h| h.elapsed() > CONTROLLER_SILENCE) {
             fed.controller_lost = true;
             break;
@@ -115,6 +134,48 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         std::thread::sleep(POLL);
     }
     Ok(fed)
+}
+
+/// Waits up to `wait` for the controller's robot and compares it with `ours`: `Ok(true)`
+/// when it is the same robot, `Ok(false)` when `stop` came first, an error naming the first
+/// differing field when it is another robot (or when no controller answered).
+fn same_robot(
+    port: &Sub<RobotMessage>,
+    ours: &ControlParams,
+    wait: Duration,
+    stop: &AtomicBool,
+) -> Result<bool, LiveError> {
+    let deadline = Instant::now() + wait;
+    loop {
+        let mut theirs = None;
+        drain(port, |m| theirs = Some(m.robot()))?;
+        if let Some(theirs) = theirs {
+            let theirs = theirs.map_err(LiveError::Robot)?;
+            let Some(field) = ours.first_difference(&theirs) else {
+                return Ok(true);
+            };
+            let value = |p: &ControlParams| match field {
+                "rate_hz" => p.rate_hz.to_string(),
+                _ => p
+                    .fields()
+                    .iter()
+                    .find(|(name, _)| *name == field)
+                    .map_or(String::new(), |(_, v)| v.to_string()),
+            };
+            return Err(LiveError::OtherRobot {
+                field,
+                ours: value(ours),
+                theirs: value(&theirs),
+            });
+        }
+        if stop.load(Ordering::Relaxed) {
+            return Ok(false);
+        }
+        if Instant::now() >= deadline {
+            return Err(LiveError::NoController(wait));
+        }
+        std::thread::sleep(POLL);
+    }
 }
 
 fn heartbeat(sequence: u64) -> Heartbeat {

@@ -50,6 +50,16 @@ pub enum LiveError {
     File(#[from] knack_formats::FileError),
     #[error("telemetry publisher: {0}")]
     Publisher(String),
+    #[error("the controller runs another robot: its {field} is {theirs}, this host's is {ours} (give both the same robot file)")]
+    OtherRobot {
+        field: &'static str,
+        ours: String,
+        theirs: String,
+    },
+    #[error("the controller's robot message was rejected: {0}")]
+    Robot(knack_shm::WireError),
+    #[error("no controller answered on the bus within {0:?}")]
+    NoController(std::time::Duration),
 }
 
 impl From<knack_core::ParamError> for LiveError {

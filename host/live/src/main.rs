@@ -23,9 +23,6 @@ struct Args {
     /// default robot, 0.04 m/s at 1 kHz].
     #[arg(long, value_name = "ROBOT.toml")]
     robot: Option<PathBuf>,
-    /// Control rate, ticks per second [default: the robot's].
-    #[arg(long, value_name = "HZ")]
-    rate_hz: Option<u32>,
     /// Bus name shared with the host (1 to 40 of [A-Za-z0-9_-]).
     #[arg(long, value_name = "NAME")]
     service: String,
@@ -61,13 +58,10 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     for signal in [signal_hook::consts::SIGTERM, signal_hook::consts::SIGINT] {
         signal_hook::flag::register(signal, stop.clone())?;
     }
-    let mut params = match &args.robot {
+    let params = match &args.robot {
         Some(file) => knack_formats::read_robot(file)?,
         None => ControlParams::default(),
     };
-    if let Some(rate) = args.rate_hz {
-        params.rate_hz = rate;
-    }
     params
         .validate()
         .map_err(|e| format!("controller parameters: {e}"))?;

@@ -161,6 +161,7 @@ impl Recorder {
         RecordFile {
             format: FORMAT,
             params: Some(self.params),
+            robot_fingerprint: Some(format!("{:016x}", self.params.fingerprint())),
             ticks: self.ticks,
             digest: format!("{:#018x}", self.digest),
             cut_short: self.cut.is_some(),
@@ -216,6 +217,9 @@ impl Applied {
 pub struct RecordFile {
     pub format: u32,
     pub params: Option<ControlParams>,
+    /// `ControlParams::fingerprint` of `params`, 16 hex digits (checked when read).
+    #[serde(default)]
+    pub robot_fingerprint: Option<String>,
     pub ticks: u64,
     pub digest: String,
     /// The live run went on past `ticks`, but the record's buffers were full.
@@ -251,6 +255,17 @@ impl RecordFile {
                 file: file.to_path_buf(),
                 what: format!("format {}, expected {FORMAT}", r.format),
             });
+        }
+        if let (Some(params), Some(recorded)) = (&r.params, &r.robot_fingerprint) {
+            let computed = format!("{:016x}", params.fingerprint());
+            if *recorded != computed {
+                return Err(ReplayError::Format {
+                    file: file.to_path_buf(),
+                    what: format!(
+                        "robot_fingerprint {recorded} does not match its params' {computed} (edited or damaged)"
+                    ),
+                });
+            }
         }
         Ok(r)
     }

@@ -11,7 +11,7 @@ use std::path::PathBuf;
 #[derive(clap::Args)]
 #[command(disable_help_flag = true)]
 pub struct Args {
-    /// Arguments for knack-controller (--service NAME, --robot FILE, --rate-hz HZ, --ticks N,
+    /// Arguments for knack-controller (--service NAME, --robot FILE, --ticks N,
     /// --host-timeout-ms MS, --cpu CPU, --priority P, --record FILE, --help).
     #[arg(
         trailing_var_arg = true,

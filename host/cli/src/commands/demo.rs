@@ -6,10 +6,11 @@
 use crate::plot::{self, Trace};
 use anyhow::{ensure, Context, Result};
 use knack_core::Output;
-use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target, Waypoint};
+use knack_core::{Rule, RuleKind, RuleSet, Target, Waypoint};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{output, path_csv, rules_to_json, write_obj};
 use knack_geometry::{workpiece, Family, Segmenter};
+use knack_learning::features::Pace;
 use knack_learning::transfer::{samples, Fidelity};
 use knack_learning::RuleModel;
 use knack_live::controller::Report;
@@ -56,6 +57,9 @@ pub struct Args {
     /// Rule-inference model (ONNX) [default: the L-shape model built into knack].
     #[arg(long, value_name = "MODEL.onnx")]
     model: Option<PathBuf>,
+    /// The robot that makes the demonstration and runs the controller.
+    #[command(flatten)]
+    robot: crate::args::RobotArg,
 }
 
 fn write_trajectory(file: &Path, outputs: &[Output], rate_hz: u32) -> Result<()> {
@@ -75,7 +79,7 @@ pub fn run(args: Args) -> Result<()> {
         None => RuleModel::from_bytes(BUNDLED_MODEL, Path::new("<bundled lshape.onnx>"))?,
     };
     let truth = RuleSet::new(&TRUE_RULES)?;
-    let params = ControlParams::default();
+    let params = args.robot.params("demo")?;
     let segmenter = Segmenter::default();
 
     let demo_part = workpiece(Family::Lshape, SEEDS.0);
@@ -83,7 +87,11 @@ pub fn run(args: Args) -> Result<()> {
     let demo = simulate_all(&*demo_path, &truth, params, None)?;
     write_trajectory(&out.join("demo_lshape.csv"), &demo, params.rate_hz)?;
     write_obj(&out.join("lshape.obj"), &demo_part.mesh)?;
-    let inferred = model.infer_demonstration(&samples(&demo, params.rate_hz), &demo_part.mesh)?;
+    let inferred = model.infer_demonstration(
+        &samples(&demo, params.rate_hz),
+        &demo_part.mesh,
+        Pace::of(&params),
+    )?;
     let rules = RuleSet::new(&inferred.rules)?;
     let json = rules_to_json(&inferred.rules, Some(&inferred.confidence));
     output::write_to(&out.join("inferred_rules.json"), |w| {
@@ -100,8 +108,12 @@ pub fn run(args: Args) -> Result<()> {
 
     let service = format!("demo-{}", std::process::id());
     let record_file = out.join("record.json");
-    let controller = Command::new(super::controller::binary()?)
-        .args(["--rate-hz", "1000", "--service", &service, "--record"])
+    let mut controller = Command::new(super::controller::binary()?);
+    if let Some(robot) = &args.robot.robot {
+        controller.arg("--robot").arg(robot);
+    }
+    let controller = controller
+        .args(["--service", &service, "--record"])
         .arg(&record_file)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
@@ -117,6 +129,7 @@ pub fn run(args: Args) -> Result<()> {
         service: service.clone(),
         path: path.clone(),
         rules,
+        robot: params,
         update: None,
         until_done: true,
         timeout: Duration::from_secs_f64(seconds * 3.0 + 30.0),

@@ -1,11 +1,9 @@
 //! `knack host`: the host process of the live system.
 
-use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg, UnitsArg};
+use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg, RobotArg, UnitsArg};
 use anyhow::Result;
 use knack_core::RuleSet;
-use knack_formats::{
-    output, read_mesh, read_rules_json, read_trajectory_csv, rules_to_json, Destination,
-};
+use knack_formats::{output, read_rules_json, rules_to_json, Destination};
 use knack_live::host::{self, Feed, CONTROLLER_SILENCE};
 use std::path::PathBuf;
 use std::time::Duration;
@@ -24,6 +22,10 @@ pub struct Args {
     path: PathBuf,
     #[command(flatten)]
     units: UnitsArg,
+    /// The robot: the demonstration was recorded on it, and the controller must run it (the
+    /// host refuses a controller whose robot differs, naming the first differing field).
+    #[command(flatten)]
+    robot: RobotArg,
     /// Bus name shared with the controller (1 to 40 of [A-Za-z0-9_-]).
     #[arg(long, value_name = "NAME")]
     service: String,
@@ -44,9 +46,9 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let destination = args.out.as_deref().map(Destination::of).transpose()?;
     let model = args.model.load()?;
-    let demo = read_trajectory_csv(&args.demonstration.demo)?;
-    let cad = read_mesh(&args.demonstration.demo_cad)?;
-    let inferred = model.infer_demonstration(&demo, &cad)?;
+    let robot = args.robot.params("host")?;
+    let (demo, cad, pace) = args.demonstration.read(&robot, "host")?;
+    let inferred = model.infer_demonstration(&demo, &cad, pace)?;
     eprintln!(
         "host: inferred {}",
         rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
@@ -60,6 +62,7 @@ pub fn run(args: Args) -> Result<()> {
         service: args.service,
         path: waypoints,
         rules: RuleSet::new(&inferred.rules)?,
+        robot,
         update,
         until_done: true,
         timeout: Duration::from_secs_f64(args.timeout),

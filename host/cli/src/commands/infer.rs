@@ -1,9 +1,9 @@
 //! `knack infer`: the rules a demonstration shows.
 
-use crate::args::{print_json, ModelArg};
+use crate::args::{print_json, read_demonstration, ModelArg, RecordingArgs, RobotArg, UnitsArg};
 use anyhow::Result;
+use knack_formats::read_mesh;
 use knack_formats::rules_json::RulesFile;
-use knack_formats::{read_mesh, read_trajectory_csv};
 use std::path::PathBuf;
 
 /// Infer the rules of a demonstration (trajectory CSV) on its workpiece (mesh); rules JSON
@@ -19,12 +19,23 @@ pub struct Args {
     /// The demonstration's workpiece mesh (.obj or .stl, metres).
     #[arg(long, value_name = "PART.obj")]
     cad: PathBuf,
+    /// The robot the demonstration ran on: its nominal speed is the pace the demonstration is
+    /// measured against.
+    #[command(flatten)]
+    robot: RobotArg,
+    /// Unit of the demonstration's positions: m or mm [default: m].
+    #[arg(long, value_enum, value_name = "UNIT")]
+    units: Option<crate::args::LengthUnit>,
+    #[command(flatten)]
+    recording: RecordingArgs,
 }
 
 pub fn run(args: Args) -> Result<()> {
     let model = args.model.load()?;
-    let demo = read_trajectory_csv(&args.traj)?;
+    let robot = args.robot.params("infer")?;
+    let units = UnitsArg { units: args.units };
+    let (demo, pace) = read_demonstration(&args.traj, units, &args.recording, &robot, "infer")?;
     let cad = read_mesh(&args.cad)?;
-    let inferred = model.infer_demonstration(&demo, &cad)?;
+    let inferred = model.infer_demonstration(&demo, &cad, pace)?;
     print_json(&RulesFile::new(&inferred.rules, Some(&inferred.confidence)))
 }

@@ -23,9 +23,6 @@ pub struct Args {
     rules: Option<PathBuf>,
     #[command(flatten)]
     robot: RobotArg,
-    /// Control rate, ticks per second [default: the robot's].
-    #[arg(long, value_name = "HZ")]
-    rate_hz: Option<u32>,
     /// Give up after this much simulated time, seconds [default: twice the path's length
     /// (strokes and transits) at the nominal speed times the slowest active factor, plus the
     /// arrivals at each stroke; see `knack_core::time_bound`].
@@ -42,7 +39,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let params = args.robot.params_at("simulate", args.rate_hz)?;
+    let params = args.robot.params("simulate")?;
     args.plot.check()?;
     let destination = match (&args.out, &args.plot.plot) {
         (Some(out), _) => Some(Destination::of(out)?),

@@ -8,7 +8,7 @@ use anyhow::Result;
 use knack_core::RuleSet;
 use knack_formats::rules_json::RulesFile;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
-use knack_formats::{output, read_mesh, read_rules_json, read_trajectory_csv, Destination};
+use knack_formats::{output, read_mesh, read_rules_json, Destination};
 use knack_learning::transfer::{transfer, Fidelity};
 use knack_live::simulate::simulate_all;
 use std::path::PathBuf;
@@ -27,8 +27,7 @@ pub struct Args {
     path: PathBuf,
     #[command(flatten)]
     units: UnitsArg,
-    // The robot that runs the new path (the demonstration is read as one of knack's default
-    // robot, the robot the models were trained on).
+    /// The robot that ran the demonstration and runs the new path.
     #[command(flatten)]
     robot: RobotArg,
     /// The new workpiece's mesh (.obj or .stl). Read and checked; today's rules depend on the
@@ -64,8 +63,8 @@ pub fn run(args: Args) -> Result<()> {
         "--out -: standard output carries the inferred rules; give --out a file"
     );
     let model = args.model.load()?;
-    let demo = read_trajectory_csv(&args.demonstration.demo)?;
-    let demo_cad = read_mesh(&args.demonstration.demo_cad)?;
+    let params = args.robot.params("transfer")?;
+    let (demo, demo_cad, _) = args.demonstration.read(&params, "transfer")?;
     if let Some(cad) = &args.cad {
         read_mesh(cad)?;
     }
@@ -75,7 +74,6 @@ pub fn run(args: Args) -> Result<()> {
         .as_deref()
         .map(read_rules_json)
         .transpose()?;
-    let params = args.robot.params("transfer")?;
     let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path, params)?;
     let fidelity = match &truth {
         Some(rules) => {

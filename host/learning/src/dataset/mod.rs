@@ -17,7 +17,7 @@ pub use read::{read_split, SplitData};
 pub use rules::draw_rules;
 pub use write::{Summary, ARRAYS};
 
-use crate::features::{features, Resampler, FEATURES};
+use crate::features::{features, Pace, Resampler, FEATURES};
 use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Sample;
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 3;
+pub const GENERATOR_VERSION: u32 = 4;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -217,7 +217,7 @@ fn demos(
             })?;
             let samples = demonstrate(path, &set, robot)?;
             Ok(Demo {
-                features: features(&samples),
+                features: features(&samples, Pace::of(&robot)),
                 rules,
             })
         })

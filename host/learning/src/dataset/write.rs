@@ -5,7 +5,7 @@
 //! Everything is written into a temporary folder inside `out` and moved into place at the end.
 
 use super::{split, DatasetError, Draw, Object, GENERATOR_VERSION};
-use crate::features::{FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
+use crate::features::{CORNER_FLAG, FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
 use crate::labels::{class_index, class_names};
 use knack_formats::npz::{ArrayId, NpzStream};
 use knack_formats::FileError;
@@ -42,6 +42,9 @@ pub struct Summary {
     pub steps: [usize; 3],
     pub longest: usize,
 }
+
+/// Per feature column: mean and standard deviation.
+type Statistics = ([f64; FEATURES], [f64; FEATURES]);
 
 /// One split's arrays, in [`ARRAYS`] order.
 struct SplitWriter {
@@ -127,19 +130,20 @@ impl SplitWriter {
         })
     }
 
-    /// Mean and standard deviation of the first four feature columns (dt, velocity), read back
-    /// from what was written: every value over the row count, summed in row order.
-    fn statistics(&mut self) -> std::io::Result<([f64; 4], [f64; 4])> {
+    /// Mean and standard deviation of each feature column but the corner flag (left raw: mean
+    /// 0, deviation 1), read back from what was written: every value over the row count,
+    /// summed in row order.
+    fn statistics(&mut self) -> std::io::Result<Statistics> {
         let rows = self.offset as usize;
         let n = rows.max(1) as f64;
-        let mut mean = [0.0; 4];
-        let mut var = [0.0; 4];
+        let mut mean = [0.0; FEATURES];
+        let mut var = [0.0; FEATURES];
         for pass in 0..2 {
             let mut reader = self.npz.read_back(self.ids[0])?;
             let mut row = [0u8; 4 * FEATURES];
             for _ in 0..rows {
                 reader.read_exact(&mut row)?;
-                for k in 0..4 {
+                for k in 0..CORNER_FLAG {
                     let b = [row[4 * k], row[4 * k + 1], row[4 * k + 2], row[4 * k + 3]];
                     let x = f64::from(f32::from_le_bytes(b));
                     if pass == 0 {
@@ -150,8 +154,19 @@ impl SplitWriter {
                 }
             }
         }
+        var[CORNER_FLAG] = 1.0;
         Ok((mean, var.map(|v| v.sqrt().max(1e-9))))
     }
+}
+
+/// A robot as manifests and model metadata carry it: its parameters, their fingerprint
+/// (`ControlParams::fingerprint`, 16 hex digits) and the nominal speed the features divide by.
+pub fn robot_entry(robot: &knack_core::ControlParams) -> serde_json::Value {
+    json!({
+        "fingerprint": format!("{:016x}", robot.fingerprint()),
+        "nominal_speed_m_s": robot.nominal_speed(),
+        "params": robot,
+    })
 }
 
 /// Removes a folder when dropped (the temporary one, whatever happens).
@@ -210,17 +225,17 @@ pub(crate) fn write_dataset(
         let f = std::fs::File::create(&file).map_err(io)?;
         w.npz.finish(f).map_err(io)?.sync_all().map_err(io)?;
     }
-    let (mean, std) = stats.unwrap_or(([0.0; 4], [1.0; 4]));
+    let (mean, std) = stats.unwrap_or(([0.0; FEATURES], [1.0; FEATURES]));
     let mut manifest = json!({
         "generator": "knack generate",
         "generator_version": GENERATOR_VERSION,
         "knack_version": env!("CARGO_PKG_VERSION"),
-        "control": format!("{:?}", draw.robot()),
+        "robot": robot_entry(&draw.robot()),
         "segmentation": format!("{:?}", Segmenter::default()),
         "sample_spacing_m": SAMPLE_SPACING,
         "features": FEATURE_NAMES,
-        "feature_mean": [mean[0], mean[1], mean[2], mean[3], 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
-        "feature_std": [std[0], std[1], std[2], std[3], 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+        "feature_mean": mean,
+        "feature_std": std,
         "classes": class_names(),
         "cloud": cloud,
         "arrays": ARRAYS,
