@@ -43,13 +43,7 @@ fn main() -> Result<()> {
     let beat_out = bus.heartbeat_publisher()?;
     let telemetry = bus.telemetry_subscriber()?;
     let child = Command::new(&exe)
-        .args([
-            "controller",
-            "--cpu",
-            "1",
-            "--service",
-            &bus_name,
-        ])
+        .args(["controller", "--cpu", "1", "--service", &bus_name])
         .args(["--ticks", &(ticks + 2000).to_string()])
         .stdout(Stdio::piped())
         .spawn()

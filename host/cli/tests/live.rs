@@ -452,7 +452,17 @@ fn the_host_refuses_a_controller_that_runs_another_robot() {
     let idle = watch.until("the controller idling", |t| t.loop_tick > 10);
     let robot = knack_formats::read_robot(Path::new(paint_line)).expect("robot file");
     assert_eq!(idle.robot, robot.fingerprint());
-    let out = s.host(&bus, &["--timeout", "30"]).wait();
+    let out = Command::new(KNACK)
+        .args(["host", "--model", &model(), "--demo", &s.file("demo.csv")])
+        .args([
+            "--demo-cad",
+            &s.file("l/part.obj"),
+            "--path",
+            &s.file("l/path.csv"),
+        ])
+        .args(["--service", &bus, "--timeout", "30"])
+        .output()
+        .expect("run knack host");
     let text = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success()

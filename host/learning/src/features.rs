@@ -255,13 +255,15 @@ mod tests {
             },
         );
         assert_eq!(f.len(), 10);
-        for row in &f {
+        for (i, row) in f.iter().enumerate() {
             assert!(
                 (row[SPEED] - 2.0).abs() < 1e-3,
                 "twice the nominal speed: {row:?}"
             );
+            // A step is 100 or 101 ticks (4 mm in f32 steps of 0.04 mm): 1 % either way;
+            // the last is what is left.
             assert!(
-                (row[0] - 0.5f32.ln()).abs() < 1e-3,
+                i + 1 == f.len() || (row[0] - 0.5f32.ln()).abs() < 0.011,
                 "half the time scale: {row:?}"
             );
             assert_eq!(
