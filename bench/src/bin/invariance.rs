@@ -73,9 +73,7 @@ fn infer(
     robot: &ControlParams,
     v: &Variant,
 ) -> anyhow::Result<Inference> {
-    let pace = Pace {
-        nominal_speed: robot.nominal_speed() * v.pace as f32 * v.declared,
-    };
+    let pace = Pace::of(robot).faster(v.pace as f32 * v.declared);
     let demo = v.pose.samples(&retimed(demo, v.pace));
     Ok(model.infer_demonstration(&demo, &v.pose.mesh(mesh), pace)?)
 }

@@ -13,7 +13,7 @@
 //! | `lean` | the tool axis's component along the direction of travel (the sine of the lean an orientation rule sets; positive when the axis leans forwards) |
 //! | `turn` | the angle between this step's direction of travel and the previous step's, radians |
 //! | `spin` | the angle the tool turns through over the step, radians (about any axis) |
-//! | `corner` | 1 where the segmentation of the demonstration's own positions calls the step a corner |
+//! | `corner` | 1 where the segmentation of the demonstration's own positions calls the point the robot's lookahead ahead of the step a corner (the controller applies a corner's rules while its lookahead point is on it) |
 //!
 //! Dividing by the robot's own speed and time scale makes the same demonstration at another
 //! pace, on a robot that is that much faster, give the same features; reading only lengths,
@@ -39,17 +39,40 @@ pub const LEAN: usize = 2;
 /// The column of the corner flag (1 on steps the segmentation calls corners, else 0), the last.
 pub const CORNER_FLAG: usize = 5;
 
-/// The pace a demonstration is measured against: the nominal speed of the robot it ran on.
+/// What a demonstration is measured against, from the robot it ran on: its nominal speed, and
+/// its lookahead (the controller applies a segment's rules while its lookahead point is on it,
+/// so the corner flag is the class `lookahead` ahead of the tool).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pace {
     /// Metres per second (`ControlParams::nominal_speed`).
     pub nominal_speed: f32,
+    /// Metres (`ControlParams::lookahead`).
+    pub lookahead: f32,
 }
 
 impl Pace {
     pub fn of(robot: &knack_core::ControlParams) -> Self {
         Self {
             nominal_speed: robot.nominal_speed(),
+            lookahead: robot.lookahead,
+        }
+    }
+
+    /// The same robot `k` times as fast.
+    pub fn faster(self, k: f32) -> Self {
+        Self {
+            nominal_speed: self.nominal_speed * k,
+            ..self
+        }
+    }
+
+    /// Steps (of [`SAMPLE_SPACING`]) from the tool to its lookahead point.
+    fn steps_ahead(&self) -> usize {
+        let steps = (self.lookahead / SAMPLE_SPACING).round();
+        if steps.is_finite() && steps > 0.0 {
+            steps as usize
+        } else {
+            0
         }
     }
 
@@ -59,7 +82,13 @@ impl Pace {
     }
 }
 
-/// Keeps a sample each time the tool has moved [`SAMPLE_SPACING`] since the last kept one.
+/// Keeps a sample every [`SAMPLE_SPACING`] of straight-line distance from the last kept one,
+/// placed exactly there: where the recorded motion crosses that distance between two samples,
+/// time, position and orientation are interpolated at the crossing (and a gap of several
+/// spacings between two samples gets a kept sample at each). So the kept samples, and the
+/// features, move continuously with the recording: a position rounded differently (a part far
+/// from the origin in single precision) or a sample taken a little earlier changes them a
+/// little, never by a whole sampling interval.
 #[derive(Clone, Debug, Default)]
 pub struct Resampler {
     kept: Vec<Sample>,
@@ -68,10 +97,17 @@ pub struct Resampler {
 
 impl Resampler {
     pub fn push(&mut self, s: Sample) {
-        match self.kept.last() {
-            None => self.kept.push(s),
-            Some(k) if (s.position - k.position).norm() >= SAMPLE_SPACING => self.kept.push(s),
-            _ => {}
+        let Some(mut from) = self.kept.last().copied() else {
+            self.kept.push(s);
+            self.last = Some(s);
+            return;
+        };
+        let mut a = self.last.unwrap_or(from);
+        let spacing = f64::from(SAMPLE_SPACING);
+        while distance(&s, &from) >= spacing {
+            let crossing = crossing(&from, &a, &s, spacing);
+            self.kept.push(crossing);
+            (from, a) = (crossing, crossing);
         }
         self.last = Some(s);
     }
@@ -84,6 +120,33 @@ impl Resampler {
             }
         }
         self.kept
+    }
+}
+
+fn distance(a: &Sample, b: &Sample) -> f64 {
+    (a.position.cast::<f64>() - b.position.cast::<f64>()).norm()
+}
+
+/// The point of the segment from `a` (closer to `from` than `spacing`) to `b` (not closer) at
+/// exactly `spacing` from `from`, with time and orientation interpolated alike.
+fn crossing(from: &Sample, a: &Sample, b: &Sample, spacing: f64) -> Sample {
+    let (k, pa, pb) = (
+        from.position.cast::<f64>(),
+        a.position.cast::<f64>(),
+        b.position.cast::<f64>(),
+    );
+    let (r, w) = (pa - k, pb - pa);
+    let (ww, rw) = (w.dot(&w), r.dot(&w));
+    let u = if ww > 0.0 {
+        let disc = (rw * rw - ww * (r.dot(&r) - spacing * spacing)).max(0.0);
+        ((disc.sqrt() - rw) / ww).clamp(0.0, 1.0)
+    } else {
+        1.0
+    };
+    Sample {
+        t: a.t + u * (b.t - a.t),
+        position: (pa + w * u).cast::<f32>(),
+        orientation: a.orientation.nlerp(&b.orientation, u as f32),
     }
 }
 
@@ -100,7 +163,11 @@ pub fn features(samples: &[Sample], pace: Pace) -> Vec<[f32; FEATURES]> {
         .iter()
         .map(|s| s.position.map(f64::from).into())
         .collect();
-    let classes = Segmenter::default().segment(&points, &vec![0; points.len()]);
+    let segmented = Segmenter::default().segment(&points, &vec![0; points.len()]);
+    // The class at the lookahead point: where the controller applies its rules.
+    let ahead = pace.steps_ahead();
+    let classes =
+        (0..segmented.len()).map(|i| segmented[(i + ahead).min(segmented.len().saturating_sub(1))]);
     let direction = |a: &[f64; 3], b: &[f64; 3]| {
         let d = nalgebra::Vector3::from([0, 1, 2].map(|k| b[k] - a[k]));
         d / d.norm().max(1e-12)
@@ -180,8 +247,10 @@ pub fn pace_warning(features: &[[f32; FEATURES]], pace: Pace) -> Option<String> 
 pub const SETTLED_SPREAD: f32 = 0.02;
 
 /// Straight steps within this many steps (of [`SAMPLE_SPACING`]) of a corner step are left out
-/// of [`straight_steady_state`]: the tool is still settling there after the corner.
-pub const SETTLING_STEPS: usize = 12;
+/// of [`straight_steady_state`]: the tool is still settling there after the corner (the
+/// corner flag is the lookahead's class, a lookahead ahead of the tool, so the margin covers it
+/// too).
+pub const SETTLING_STEPS: usize = 17;
 
 /// Per step, whether it is straight and at least [`SETTLING_STEPS`] from every corner step.
 fn settled_straights(features: &[[f32; FEATURES]]) -> Vec<bool> {
@@ -252,6 +321,7 @@ mod tests {
             &kept,
             Pace {
                 nominal_speed: 0.02,
+                lookahead: 0.02,
             },
         );
         assert_eq!(f.len(), 10);

@@ -91,9 +91,7 @@ fn features_do_not_depend_on_pace() {
     for demo in demonstrations(2) {
         let base = features(&demo, base_pace);
         for k in [0.25, 0.5, 2.0, 4.0, 3.7] {
-            let pace = Pace {
-                nominal_speed: base_pace.nominal_speed * k as f32,
-            };
+            let pace = base_pace.faster(k as f32);
             let (worst, flags) = differences(&base, &features(&retimed(&demo, k), pace));
             assert_eq!(flags, 0, "pace {k}");
             assert!(worst.iter().all(|&d| d < 1e-4), "pace {k}: {worst:?}");
@@ -108,12 +106,7 @@ fn a_wrong_pace_shows() {
     let robot = ControlParams::default();
     let demo = &demonstrations(3)[0];
     let right = features(demo, Pace::of(&robot));
-    let wrong = features(
-        demo,
-        Pace {
-            nominal_speed: robot.nominal_speed() * 1.2,
-        },
-    );
+    let wrong = features(demo, Pace::of(&robot).faster(1.2));
     let (worst, _) = differences(&right, &wrong);
     assert!((worst[0] - 1.2f32.ln()).abs() < 1e-4, "{worst:?}");
     assert!(worst[1] > 0.1, "{worst:?}");

@@ -65,9 +65,7 @@ fn answers_do_not_depend_on_pose_or_pace() {
                 }
             };
             for k in [0.25, 4.0] {
-                let faster = Pace {
-                    nominal_speed: pace.nominal_speed * k as f32,
-                };
+                let faster = pace.faster(k as f32);
                 let got = model.infer_demonstration(&retimed(&demo, k), &part.mesh, faster);
                 same(
                     format!("{} {i} at pace {k}", family.name()),

@@ -57,7 +57,7 @@ fn straight_rules_read_back_where_the_straights_settle() {
             }
         }
     }
-    assert!(given >= 16, "only {given} of 24 readings given");
+    assert!(given >= 15, "only {given} of 24 readings given");
 }
 
 #[test]
