@@ -190,11 +190,15 @@ impl Controller {
         let p = &self.params;
         let s = &self.state;
         let error = s.orientation.quaternion().conjugate() * target.orientation.quaternion();
-        let force = (target.position - s.position) * p.kp_linear - s.velocity * p.kd_linear;
-        let torque = rotation_vector(&error) * p.kp_angular - s.angular_velocity * p.kd_angular;
+        // A rule scales the driving (proportional) terms only: the steady-state speed, where
+        // it balances the damping of the body and of the D gain, then scales by the rule's
+        // factor on every robot. (Scaling the D term too gave k (c + kd) / (k kd + c) instead,
+        // so the same rule meant another speed on a robot with kd > 0.)
+        let drive = (target.position - s.position) * p.kp_linear;
+        let turn = rotation_vector(&error) * p.kp_angular;
         Wrench {
-            force: force * scale,
-            torque: torque * scale,
+            force: drive * scale - s.velocity * p.kd_linear,
+            torque: turn * scale - s.angular_velocity * p.kd_angular,
         }
     }
 }

@@ -230,7 +230,7 @@ impl ControlParams {
             ),
             (
                 "(body.linear_damping + kd_linear) / body.mass",
-                (b.linear_damping + s * self.kd_linear) / b.mass,
+                (b.linear_damping + self.kd_linear) / b.mass,
             ),
             (
                 "kp_angular / body.inertia",
@@ -238,7 +238,7 @@ impl ControlParams {
             ),
             (
                 "(body.angular_damping + kd_angular) / body.inertia",
-                (b.angular_damping + s * self.kd_angular) / min_inertia,
+                (b.angular_damping + self.kd_angular) / min_inertia,
             ),
         ];
         match modes.iter().find(|(_, rate)| dt * rate > 1.0) {

@@ -14,8 +14,9 @@ pub const MAX_RULES: usize = 8;
 #[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum RuleKind {
-    /// Scales force and torque by `value` (dimensionless, 0.1..=3.0): in steady state the speed
-    /// scales by the same factor.
+    /// Scales the driving (proportional) terms of force and torque by `value` (dimensionless,
+    /// 0.1..=3.0): in steady state the speed scales by the same factor, on every robot (the
+    /// damping, the body's and the D gains', is not scaled).
     VelocityScale,
     /// Tilts the target orientation by `value` radians (|value| <= 0.6) about the axis
     /// `z × t` (tool axis cross path tangent): positive values lean the spray direction forward,

@@ -165,3 +165,48 @@ fn a_new_path_starts_with_a_transit_from_where_the_body_is() {
     assert!(last.done);
     assert!((last.pose.position - Vec3::new(0.0, 0.2, 0.04)).norm() < 0.001);
 }
+
+/// Invariant: a velocity rule's factor is the steady speed's factor on any robot, damped by
+/// its body alone or by a D gain as well: factors across the rule's range, on the default
+/// robot and on a damped paint-line robot (kd_linear 120 beside a body damping of 40).
+#[test]
+fn a_velocity_rule_scales_the_steady_speed_by_its_factor_on_any_robot() {
+    let path = l_path(1.0);
+    let paint_line = ControlParams {
+        lookahead: 0.05,
+        kp_linear: 1600.0,
+        kd_linear: 120.0,
+        kp_angular: 60.0,
+        kd_angular: 2.0,
+        body: RigidBody {
+            mass: 8.0,
+            inertia: [0.4, 0.4, 0.2],
+            linear_damping: 40.0,
+            angular_damping: 4.0,
+        },
+        ..ControlParams::default()
+    };
+    for robot in [ControlParams::default(), paint_line] {
+        for k in [0.3, 1.8, 3.0] {
+            let rules = RuleSet::new(&[Rule {
+                kind: RuleKind::VelocityScale,
+                target: Target::Straight,
+                value: k,
+            }])
+            .unwrap();
+            let out = run(&path, &rules, robot, 1_000_000);
+            let speed = mean(
+                out.iter()
+                    .filter(|o| o.pose.position.x > 0.75 && o.pose.position.x < 0.9)
+                    .filter(|o| o.pose.position.y.abs() < 1e-3)
+                    .map(|o| o.speed),
+            );
+            let expected = k * robot.nominal_speed();
+            assert!(
+                ((speed - expected) / expected).abs() < 0.005,
+                "kd_linear {}: ×{k} gave {speed} m/s, expected {expected}",
+                robot.kd_linear
+            );
+        }
+    }
+}
