@@ -47,10 +47,12 @@ fn a_changed_parameter_is_named_and_the_same_robot_is_the_same() {
 #[test]
 fn a_robot_survives_its_fields() {
     // Invariant: `with_fields` is the inverse of `fields`, so the wire can carry any robot.
-    let mut p = ControlParams::default();
-    p.kp_linear = 1600.0;
+    let mut p = ControlParams {
+        kp_linear: 1600.0,
+        kd_angular: 2.0,
+        ..ControlParams::default()
+    };
     p.body.inertia = [0.4, 0.3, 0.2];
-    p.kd_angular = 2.0;
     let values = p.fields().map(|(_, v)| v);
     assert_eq!(ControlParams::with_fields(p.rate_hz, values), p);
 }

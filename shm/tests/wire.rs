@@ -172,8 +172,10 @@ fn a_robot_round_trips_and_a_bad_one_is_rejected_with_its_reason() {
     use knack_shm::{RobotMessage, Telemetry};
     assert_eq!(std::mem::size_of::<RobotMessage>(), 72, "docs/wire.md");
     assert_eq!(std::mem::size_of::<Telemetry>(), 128, "docs/wire.md");
-    let mut robot = ControlParams::default();
-    robot.kp_linear = 1600.0;
+    let mut robot = ControlParams {
+        kp_linear: 1600.0,
+        ..ControlParams::default()
+    };
     robot.body.inertia = [0.4, 0.4, 0.2];
     let m = RobotMessage::new(&robot);
     assert_eq!(m.robot(), Ok(robot));

@@ -239,7 +239,9 @@ mod tests {
                 rng.random::<f64>() - 0.5,
                 rng.random::<f64>() - 0.5,
             );
-            let rotation = nalgebra::Rotation3::new(axis.normalize() * rng.random_range(0.0..3.14));
+            let rotation = nalgebra::Rotation3::new(
+                axis.normalize() * rng.random_range(0.0..std::f64::consts::PI),
+            );
             let shift = nalgebra::Vector3::new(rng.random_range(-20.0..20.0), 5.0, -3.0);
             let mut moved = mesh.clone();
             for v in &mut moved.vertices {
