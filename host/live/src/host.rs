@@ -55,11 +55,14 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     let heartbeat_out = bus.heartbeat_publisher()?;
     let telemetry_in = bus.telemetry_subscriber()?;
     let path = host_path(&feed.path)?;
-    let started = Instant::now();
+    let begun = Instant::now();
     let robot = bus.robot_subscriber()?;
     if !same_robot(&robot, &feed.robot, feed.timeout, stop)? {
         return Ok(Fed::default());
     }
+    let fingerprint = feed.robot.fingerprint();
+    // Updates are timed from the path's publication, after the robot check.
+    let started = Instant::now();
     let mut fed = Fed {
         path_id: path.fingerprint().max(1),
         ..Fed::default()
@@ -81,7 +84,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     let mut update = feed.update.clone();
     let mut last_sequence = 1;
     let mut heard = None;
-    while started.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
+    while begun.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
         refresh(&rules_out)?;
         refresh(&path_out)?;
         if Instant::now() >= next_beat {
@@ -95,7 +98,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         }
         let mut other_robot = false;
         drain(&telemetry_in, |t| {
-            other_robot |= t.robot != feed.robot.fingerprint();
+            other_robot |= t.robot != fingerprint;
             pending.retain(|&(sequence, sent)| {
                 if t.rule_sequence == sequence {
                     let rtt = now_ns().saturating_sub(sent) as f64 / 1000.0;
@@ -120,7 +123,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
             same_robot(&robot, &feed.robot, CONTROLLER_SILENCE, stop)?;
             return Err(LiveError::OtherRobot {
                 field: "fingerprint",
-                ours: format!("{:#018x}", feed.robot.fingerprint()),
+                ours: format!("{fingerprint:#018x}"),
                 theirs: "another in its telemetry".into(),
             });
         }
