@@ -229,9 +229,9 @@ pub fn pace_warning(features: &[[f32; FEATURES]], pace: Pace) -> Option<String> 
         return None;
     }
     let hint = if ratio > 300.0 {
-        "; the positions look like millimetres (declare them: --units mm)"
+        "; the positions look like millimetres read as metres (declare them: --units mm), or the times like seconds read as milliseconds"
     } else if ratio < 1.0 / 300.0 {
-        "; the times look like milliseconds (declare them: --time-unit ms)"
+        "; the times look like milliseconds read as seconds (declare them: --time-unit ms), or the positions like metres read as millimetres"
     } else {
         "; was it recorded on another robot? (declare it: --robot)"
     };
