@@ -116,8 +116,9 @@ impl DemonstrationArgs {
 /// The robot that runs (or ran) the controller.
 #[derive(Args, Clone, Debug)]
 pub struct RobotArg {
-    /// Robot file (TOML: rate, lookahead, gains, body; presets in robots/, format in
-    /// docs/formats.md) [default: knack's default robot, 0.04 m/s at 1 kHz].
+    /// Robot file: the robot that runs the controller, and that a demonstration was recorded
+    /// on (TOML: rate, lookahead, gains, body; presets in robots/, format in docs/formats.md)
+    /// [default: knack's default robot, 0.04 m/s at 1 kHz].
     #[arg(long, value_name = "ROBOT.toml")]
     pub robot: Option<PathBuf>,
 }
