@@ -33,7 +33,7 @@ pub enum TimeUnit {
     Ms,
 }
 
-/// How a demonstration file was recorded: its units and the robot it ran on.
+/// The unit a demonstration file's times were recorded in.
 #[derive(Args, Clone, Debug)]
 pub struct RecordingArgs {
     /// Unit of the demonstration's times: s or ms [default: s].
@@ -47,14 +47,13 @@ pub struct RecordingArgs {
     pub time_unit: TimeUnit,
 }
 
-/// Reads a demonstration with its declared units into seconds and metres, and warns on
-/// standard error (`<command>: warning: ...`) when its pace is far from `robot`'s.
+/// Reads a demonstration with its declared units into seconds and metres, and the pace of
+/// `robot`, which it was recorded on.
 pub fn read_demonstration(
     file: &Path,
     units: UnitsArg,
     recording: &RecordingArgs,
     robot: &knack_core::ControlParams,
-    command: &str,
 ) -> Result<(Vec<knack_formats::Sample>, knack_learning::features::Pace)> {
     let mut demo = knack_formats::read_trajectory_csv(file)?;
     let metres = match units.units {
@@ -69,15 +68,15 @@ pub fn read_demonstration(
         s.position *= metres;
         s.t *= seconds;
     }
-    let pace = knack_learning::features::Pace::of(robot);
-    let features = knack_learning::features::features(
-        &knack_learning::features::resample(demo.iter().copied()),
-        pace,
-    );
-    if let Some(warning) = knack_learning::features::pace_warning(&features, pace) {
+    Ok((demo, knack_learning::features::Pace::of(robot)))
+}
+
+/// Prints an inference's pace warning, if any, on standard error as
+/// `<command>: warning: FILE: ...`.
+pub fn warn_of_pace(command: &str, file: &Path, inferred: &knack_learning::Inference) {
+    if let Some(warning) = &inferred.pace_warning {
         eprintln!("{command}: warning: {}: {warning}", file.display());
     }
-    Ok((demo, pace))
 }
 
 /// A demonstration and the workpiece it was made on.
@@ -96,19 +95,18 @@ pub struct DemonstrationArgs {
 }
 
 impl DemonstrationArgs {
-    /// The demonstration (in seconds and metres, its pace checked against `robot`'s, which it
-    /// was recorded on) and its workpiece.
+    /// The demonstration (in seconds and metres), its workpiece, and the pace of `robot`,
+    /// which it was recorded on.
     pub fn read(
         &self,
         robot: &knack_core::ControlParams,
-        command: &str,
     ) -> Result<(
         Vec<knack_formats::Sample>,
         knack_formats::Mesh,
         knack_learning::features::Pace,
     )> {
         let metres = UnitsArg { units: None };
-        let (demo, pace) = read_demonstration(&self.demo, metres, &self.recording, robot, command)?;
+        let (demo, pace) = read_demonstration(&self.demo, metres, &self.recording, robot)?;
         Ok((demo, knack_formats::read_mesh(&self.demo_cad)?, pace))
     }
 }

@@ -18,7 +18,8 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, resample, straight_steady_state, Pace, FEATURES, FEATURE_NAMES, SAMPLE_SPACING,
+    features, pace_warning, resample, straight_steady_state, Pace, FEATURES, FEATURE_NAMES,
+    SAMPLE_SPACING,
 };
 use crate::labels::target_of;
 use knack_core::{Rule, RuleKind, Target};
@@ -108,6 +109,9 @@ pub struct Inference {
     /// trainer does), before a `none` class neutralises them or a steady-state reading
     /// replaces them.
     pub raw_values: [f32; 2],
+    /// Set by [`RuleModel::infer_demonstration`] when the demonstration's pace is far from its
+    /// robot's ([`pace_warning`]).
+    pub pace_warning: Option<String>,
 }
 
 impl RuleModel {
@@ -271,7 +275,8 @@ impl RuleModel {
 
     /// The rules a demonstration, recorded at `pace`, shows on its workpiece: resampled,
     /// turned into features, the workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and
-    /// inferred. Every command that infers from a demonstration goes through here.
+    /// inferred, with a warning when its pace is far from the robot's. Every command that
+    /// infers from a demonstration goes through here.
     pub fn infer_demonstration(
         &self,
         demo: &[Sample],
@@ -279,7 +284,11 @@ impl RuleModel {
         pace: Pace,
     ) -> Result<Inference, ModelError> {
         let cloud = self.cloud.cloud(cad, CLOUD_SEED);
-        self.infer(&features(&resample(demo.iter().copied()), pace), &cloud)
+        let features = features(&resample(demo.iter().copied()), pace);
+        Ok(Inference {
+            pace_warning: pace_warning(&features, pace),
+            ..self.infer(&features, &cloud)?
+        })
     }
 
     /// Rules from one demonstration's features and its workpiece's cloud.
@@ -379,6 +388,7 @@ impl RuleModel {
             confidence: [vp, op],
             class_index: [vc, oc],
             raw_values: raw,
+            pace_warning: None,
         })
     }
 }

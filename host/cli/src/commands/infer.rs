@@ -1,6 +1,8 @@
 //! `knack infer`: the rules a demonstration shows.
 
-use crate::args::{print_json, read_demonstration, ModelArg, RecordingArgs, RobotArg, UnitsArg};
+use crate::args::{
+    print_json, read_demonstration, warn_of_pace, ModelArg, RecordingArgs, RobotArg, UnitsArg,
+};
 use anyhow::Result;
 use knack_formats::read_mesh;
 use knack_formats::rules_json::RulesFile;
@@ -34,8 +36,9 @@ pub fn run(args: Args) -> Result<()> {
     let model = args.model.load()?;
     let robot = args.robot.params("infer")?;
     let units = UnitsArg { units: args.units };
-    let (demo, pace) = read_demonstration(&args.traj, units, &args.recording, &robot, "infer")?;
+    let (demo, pace) = read_demonstration(&args.traj, units, &args.recording, &robot)?;
     let cad = read_mesh(&args.cad)?;
     let inferred = model.infer_demonstration(&demo, &cad, pace)?;
+    warn_of_pace("infer", &args.traj, &inferred);
     print_json(&RulesFile::new(&inferred.rules, Some(&inferred.confidence)))
 }

@@ -64,7 +64,7 @@ pub fn run(args: Args) -> Result<()> {
     );
     let model = args.model.load()?;
     let params = args.robot.params("transfer")?;
-    let (demo, demo_cad, _) = args.demonstration.read(&params, "transfer")?;
+    let (demo, demo_cad, _) = args.demonstration.read(&params)?;
     if let Some(cad) = &args.cad {
         read_mesh(cad)?;
     }
@@ -75,6 +75,7 @@ pub fn run(args: Args) -> Result<()> {
         .map(read_rules_json)
         .transpose()?;
     let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path, params)?;
+    crate::args::warn_of_pace("transfer", &args.demonstration.demo, &inferred);
     let fidelity = match &truth {
         Some(rules) => {
             let truth = simulate_all(&*path, rules, params, None)?;
