@@ -80,7 +80,6 @@ pub struct Controller {
     /// The body, its position relative to `origin`.
     state: BodyState,
     cursor: Cursor,
-    stall_ticks: u32,
 }
 
 impl Controller {
@@ -96,7 +95,6 @@ impl Controller {
             origin: start.position,
             state: BodyState::at_rest(Vec3::zeros(), start.orientation),
             cursor: Cursor::start(&empty, &start),
-            stall_ticks: params.stall_ticks(),
         })
     }
 
@@ -179,7 +177,8 @@ impl Controller {
             rules_acted: effect.acted,
             done: look.done,
             waypoint: self.cursor.waypoint(),
-            stalled: !look.done && self.cursor.still_ticks() > self.stall_ticks,
+            stalled: !look.done
+                && self.cursor.still_ticks() > self.params.stall_ticks(rules.slowest_factor()),
         }
     }
 
@@ -198,8 +197,19 @@ impl Controller {
         let turn = rotation_vector(&error) * p.kp_angular;
         Wrench {
             force: drive * scale - s.velocity * p.kd_linear,
-            torque: turn * scale - s.angular_velocity * p.kd_angular,
+            torque: turn * scale - s.angular_velocity * self.turn_damping(scale),
         }
+    }
+
+    /// The angular D gain at effort `scale`. Above 1 the rotation is damped by √scale times
+    /// the robot's total (body and D gain), so a faster rule keeps the tilt's damping ratio
+    /// instead of ringing (ζ 0.45 → 0.26 at 3 on the default robot); below 1 it is the
+    /// robot's own `kd_angular` and the slower rotation is only better damped. Nothing here
+    /// sets a speed, so the steady speed is untouched.
+    fn turn_damping(&self, scale: f32) -> f32 {
+        let p = &self.params;
+        let total = p.body.angular_damping + p.kd_angular;
+        p.kd_angular + (libm::sqrtf(scale.max(1.0)) - 1.0) * total
     }
 }
 

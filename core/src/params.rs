@@ -47,7 +47,8 @@ pub struct ControlParams {
     pub kd_angular: f32,
     /// Distance to a stroke's end (or start) under which it counts as reached, metres.
     pub arrival_tolerance: f32,
-    /// Time without progress along the path after which `Output::stalled` is set, seconds.
+    /// Time without progress along the path after which `Output::stalled` is set, seconds, at
+    /// the nominal pace; a rule that slows the tool by a factor s < 1 stretches it by 1 / s.
     pub stall_timeout: f32,
     /// The tool.
     pub body: RigidBody,
@@ -113,9 +114,16 @@ impl ControlParams {
         1.0 / self.rate_hz as f32
     }
 
-    /// [`Self::stall_timeout`] in ticks.
-    pub fn stall_ticks(&self) -> u32 {
-        let ticks = self.stall_timeout * self.rate_hz as f32;
+    /// [`Self::stall_timeout`] in ticks when the slowest speed factor in force is `slowest`:
+    /// every motion under effort s < 1 (the approach to a stroke's end included, whose time
+    /// constant is (damping + kd) / (s · kp)) takes 1 / s times as long.
+    pub fn stall_ticks(&self, slowest: f32) -> u32 {
+        let stretch = if slowest > 0.0 && slowest < 1.0 {
+            slowest
+        } else {
+            1.0
+        };
+        let ticks = self.stall_timeout * self.rate_hz as f32 / stretch;
         if ticks < u32::MAX as f32 {
             ticks as u32
         } else {
@@ -238,7 +246,7 @@ impl ControlParams {
             ),
             (
                 "(body.angular_damping + kd_angular) / body.inertia",
-                (b.angular_damping + self.kd_angular) / min_inertia,
+                libm::sqrtf(s) * (b.angular_damping + self.kd_angular) / min_inertia,
             ),
         ];
         match modes.iter().find(|(_, rate)| dt * rate > 1.0) {

@@ -5,9 +5,12 @@
 //! Each case is checked against invariants, not against a recorded run:
 //! - it finishes (`done`) within a bound derived from its length, the nominal speed and the
 //!   slowest active factor, and is never reported stalled;
-//! - away from turns and stroke ends (more than `TURN_ZONE` of arc from any) the tool stays
+//! - away from turns and stroke ends (more than `turn_zone` of arc from any: 60 mm, or the
+//!   distance covered in two decay times of the swing at the fastest factor) the tool stays
 //!   within `CROSS_TRACK` of the path, plus `curve_bend / R` on a curve of radius R;
-//! - the executed tilt stays within the largest commanded tilt plus `TILT_OVERSHOOT`.
+//! - while it follows a stroke, the executed tilt stays within `tilt_bound`: the largest
+//!   commanded tilt, its overshoot when a turn reverses the lean, and the lag behind a
+//!   surface the tool axis follows.
 //!
 //! `random_strokes_finish` draws `KNACK_ANY_PATH_CASES` (default 10,000) seeded strokes; the
 //! bench binary `any_path` runs a million.
@@ -23,11 +26,13 @@ use std::f32::consts::PI;
 
 /// Largest distance from the path away from turns, metres.
 const CROSS_TRACK: f32 = 0.003;
-/// Arc length either side of a bend, an arc's ends or a stroke's ends where the tool may cut
-/// the corner or overshoot, metres.
+/// Least arc length either side of a bend, an arc's ends or a stroke's ends where the tool may
+/// cut the corner or overshoot, metres; see [`turn_zone`].
 const TURN_ZONE: f32 = 0.06;
-/// How far the executed tilt may exceed the largest commanded one, radians.
-const TILT_OVERSHOOT: f32 = 0.45;
+/// Margin over the derived tilt overshoot and lag (see [`tilt_bound`]). The derivation is
+/// linear; the gains switch at class boundaries, and a stiffer class entered mid-swing adds
+/// energy: measured up to 1.12 times the linear overshoot over 60,000 strokes.
+const TILT_MARGIN: f32 = 1.3;
 
 /// Stack for a thread that builds a full-capacity path (about 0.7 MB) and copies it.
 const STACK: usize = 16 << 20;
@@ -55,11 +60,13 @@ impl Draw {
 
 /// One stroke's geometry as drawn: points with their tool orientation, the arc lengths where
 /// it bends, and its curved stretches (from, to, radius).
-#[derive(Clone, Default)]
+#[derive(Clone)]
 struct Stroke {
     points: Vec<(Vec3, Quat)>,
     bends: Vec<f32>,
     curves: Vec<(f32, f32, f32)>,
+    /// Radius of the surface whose normal the tool axis follows (infinite: a fixed axis).
+    surface: f32,
 }
 
 fn down_along(x: Vec3) -> Quat {
@@ -126,6 +133,7 @@ fn planar(d: &mut Draw, pieces: usize, spacing: f32) -> Stroke {
         points: points.into_iter().map(|p| (p, q)).collect(),
         bends,
         curves,
+        surface: f32::INFINITY,
     }
 }
 
@@ -157,6 +165,7 @@ fn cylindrical(d: &mut Draw, spacing: f32) -> Stroke {
         bends: Vec::new(),
         // A helix's radius of curvature is at least its cylinder's.
         curves: vec![(0.0, f32::INFINITY, standoff)],
+        surface: standoff,
     }
 }
 
@@ -213,6 +222,7 @@ fn build(strokes: &[Stroke], offset: Vec3, rules: &[Rule]) -> Case {
             points: Vec::new(),
             bends: s.bends.clone(),
             curves: s.curves.clone(),
+            surface: s.surface,
         };
         let mut arc = 0.0f32;
         let mut last = s.points[0].0;
@@ -297,11 +307,22 @@ fn curve_bend(params: &ControlParams) -> f32 {
     1.5 * (params.lookahead.powi(2) / 2.0 + params.body.mass * v * v / (s * params.kp_linear))
 }
 
+/// Arc length either side of a bend where the swing after it may still exceed `CROSS_TRACK`:
+/// at least `TURN_ZONE`, and the distance the tool covers at its fastest (the largest factor
+/// times the nominal speed) in two time constants of the lateral swing's decay, 2m / (c + kd).
+/// The swing decays in time, so a faster rule carries it further along the path.
+fn turn_zone(params: &ControlParams, rules: &RuleSet) -> f32 {
+    let fastest = fastest_factor(rules);
+    let decay = 2.0 * params.body.mass / (params.body.linear_damping + params.kd_linear);
+    TURN_ZONE.max(2.0 * decay * fastest * params.nominal_speed())
+}
+
 fn run(case: &Case, params: ControlParams, max_seconds: f32) -> Run {
     let mut c = Controller::at_start(params, &case.path).unwrap();
     let mut r = Run::default();
     let max = (max_seconds * params.rate_hz as f32) as u64;
     let bend = curve_bend(&params);
+    let zone = f64::from(turn_zone(&params, &case.rules));
     for _ in 0..max {
         let o = c.step(&case.path, &case.rules);
         r.ticks = o.tick;
@@ -310,8 +331,9 @@ fn run(case: &Case, params: ControlParams, max_seconds: f32) -> Run {
         if !o.tick.is_multiple_of(4) && !o.done {
             continue;
         }
+        // The tilt rule acts on strokes; a transit turns the tool to the next stroke's start.
         let tilt = angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
-        if tilt > r.tilt {
+        if o.segment.is_some() && tilt > r.tilt {
             (r.tilt, r.tilt_at) = (tilt, (o.tick, o.stroke, o.segment));
         }
         if o.segment.is_some() {
@@ -321,7 +343,7 @@ fn run(case: &Case, params: ControlParams, max_seconds: f32) -> Run {
             let near_turn = stroke
                 .bends
                 .iter()
-                .any(|b| (f64::from(*b) - arc).abs() < f64::from(TURN_ZONE));
+                .any(|b| (f64::from(*b) - arc).abs() < zone);
             // On a curve of radius R the tool runs inside by up to `bend / R`.
             let inside = stroke
                 .curves
@@ -351,33 +373,95 @@ fn largest_tilt(rules: &RuleSet) -> f32 {
         .fold(0.0, f32::max)
 }
 
+/// The largest angle the tool axis may make with the untilted reference's, radians:
+/// - the commanded tilt θ;
+/// - its overshoot: the rotation is a second-order mode with damping ratio
+///   ζ = (c + kd) / (2 √(kp I)) at every effort (the controller adds damping above 1, and
+///   below 1 ζ only grows), which overshoots a step by M = exp(−π ζ / √(1 − ζ²)) of its size;
+///   the largest step is a reversal of the lean at a hairpin, 2θ;
+/// - on a stroke whose tool axis follows a surface of radius R, the lag of a mode driven at
+///   the rate v / R: (v / R) · √s (c + kd) / (s kp) at the fastest factor s, v = s · nominal,
+///   times the peak of that lag when the ramp starts from rest ([`ramp_peak`]).
+///
+/// The overshoot and lag get `TILT_MARGIN`.
+fn tilt_bound(params: &ControlParams, case: &Case) -> f32 {
+    let damping = params.body.angular_damping + params.kd_angular;
+    let inertia = params.body.inertia.iter().copied().fold(0.0, f32::max);
+    let zeta = (damping / (2.0 * (params.kp_angular * inertia).sqrt())).min(1.0);
+    let m = (-PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+    let theta = largest_tilt(&case.rules);
+    let s = fastest_factor(&case.rules);
+    let radius = case
+        .strokes
+        .iter()
+        .map(|k| k.surface)
+        .fold(f32::INFINITY, f32::min);
+    let rate = s * params.nominal_speed() / radius;
+    let lag = rate * s.sqrt() * damping / (s * params.kp_angular) * ramp_peak(zeta);
+    theta + TILT_MARGIN * (2.0 * m * theta + lag)
+}
+
+/// The largest tracking error of a second-order mode of damping ratio `zeta`, at rest until
+/// its target starts a ramp, over its steady error (1.40 at ζ = 0.45): integrated here
+/// (semi-implicit Euler, ω = 1, 1,000 steps per unit time) rather than recalled.
+fn ramp_peak(zeta: f32) -> f32 {
+    let dt = 1e-3f64;
+    let zeta = f64::from(zeta);
+    let (mut x, mut v, mut peak) = (0.0f64, 0.0f64, 0.0f64);
+    for i in 1..=60_000 {
+        let e = i as f64 * dt - x;
+        v += (e - 2.0 * zeta * v) * dt;
+        x += v * dt;
+        peak = peak.max(e);
+    }
+    (peak / (2.0 * zeta)) as f32
+}
+
+/// The largest velocity factor of `rules`, at least 1.
+fn fastest_factor(rules: &RuleSet) -> f32 {
+    rules
+        .rules()
+        .iter()
+        .filter(|r| r.kind == RuleKind::VelocityScale && r.target != Target::None)
+        .map(|r| r.value)
+        .fold(1.0, f32::max)
+}
+
 /// Checks one case against every invariant; returns the run.
 fn check(case: &Case, label: &str) -> Run {
+    verify(case).unwrap_or_else(|broken| panic!("{label}: {broken}"))
+}
+
+/// The run of one case, or the first invariant it breaks.
+fn verify(case: &Case) -> Result<Run, String> {
     let params = ControlParams::default();
     let bound = time_bound(&params, &case.path, &case.rules);
     let r = run(case, params, bound);
-    assert!(
-        r.done,
-        "{label}: not finished after {bound:.0} s (the bound), stalled: {}",
-        r.stalled
-    );
-    assert!(!r.stalled, "{label}: reported stalled");
-    assert!(
-        r.cross_track <= CROSS_TRACK,
-        "{label}: {:.4} m off the path away from turns at (tick, waypoint, arc) {:?}, rules {:?}",
-        r.cross_track,
-        r.cross_at,
-        case.rules.rules()
-    );
+    let rules = case.rules.rules();
+    if !r.done {
+        return Err(format!(
+            "not finished after {bound:.0} s (the bound), stalled: {}",
+            r.stalled
+        ));
+    }
+    if r.stalled {
+        return Err(format!("reported stalled, rules {rules:?}"));
+    }
+    if r.cross_track > CROSS_TRACK {
+        return Err(format!(
+            "{:.4} m off the path away from turns at (tick, waypoint, arc) {:?}, rules {rules:?}",
+            r.cross_track, r.cross_at
+        ));
+    }
     let tilt = largest_tilt(&case.rules);
-    assert!(
-        r.tilt <= tilt + TILT_OVERSHOOT,
-        "{label}: tilt {:.3} rad for a commanded {tilt:.3} at {:?}, rules {:?}",
-        r.tilt,
-        r.tilt_at,
-        case.rules.rules()
-    );
-    r
+    let bound = tilt_bound(&params, case);
+    if r.tilt > bound {
+        return Err(format!(
+            "tilt {:.3} rad (bound {bound:.3}) for a commanded {tilt:.3} at {:?}, rules {rules:?}",
+            r.tilt, r.tilt_at
+        ));
+    }
+    Ok(r)
 }
 
 /// Runs `f` on a thread with room for a full-capacity path on its stack.
@@ -427,6 +511,7 @@ fn two_legs(turn_deg: f32, radius: f32) -> Stroke {
         } else {
             Vec::new()
         },
+        surface: f32::INFINITY,
     }
 }
 
@@ -466,6 +551,7 @@ fn slow_strokes_finish_anywhere_within_100_m_and_run_alike() {
                 .collect(),
             bends: Vec::new(),
             curves: Vec::new(),
+            surface: f32::INFINITY,
         };
         let mut runs = Vec::new();
         for offset in [
@@ -498,6 +584,7 @@ fn a_stroke_at_the_path_capacity_finishes_slowly_far_out() {
                 points,
                 bends: Vec::new(),
                 curves: Vec::new(),
+                surface: f32::INFINITY,
             }],
             Vec3::new(-50.0, 20.0, 3.0),
             &[Rule {
@@ -527,6 +614,7 @@ fn runs_of_very_short_segments_finish() {
                 points: points.into_iter().map(|p| (p, q)).collect(),
                 bends: Vec::new(),
                 curves: Vec::new(),
+                surface: f32::INFINITY,
             }],
             Vec3::zeros(),
             &[],
@@ -558,53 +646,22 @@ fn random_strokes_finish() {
     let only: Option<u64> = std::env::var("KNACK_ANY_PATH_CASE")
         .ok()
         .and_then(|v| v.parse().ok());
+    let cases = only.map_or(cases, |k| cases.max(k + 1));
     let started = std::time::Instant::now();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
-    let worst = std::thread::scope(|s| {
+    let tally = std::thread::scope(|s| {
         let handles: Vec<_> = (0..threads)
             .map(|t| {
                 std::thread::Builder::new()
                     .stack_size(STACK)
                     .spawn_scoped(s, move || {
-                        let mut worst = (0.0f32, 0.0f32);
+                        let mut tally = Tally::default();
                         for case in (t..cases).step_by(threads as usize) {
-                            if only.is_some_and(|only| only != case) {
-                                continue;
+                            if only.is_none_or(|only| only == case) {
+                                tally.add(case, &random_case(case));
                             }
-                            let mut d = Draw(
-                                0x9e37_79b9_7f4a_7c15
-                                    ^ (case + 1).wrapping_mul(0xd1b5_4a32_d192_ed03),
-                            );
-                            let spacing = if d.chance(0.2) {
-                                d.range(0.0005, 0.002)
-                            } else {
-                                d.range(0.002, 0.005)
-                            };
-                            // Planar strokes share the tool axis, so a transit between two of
-                            // them turns the tool about its axis only; a cylindrical stroke runs
-                            // alone (its axis follows the surface).
-                            let strokes: Vec<Stroke> = if d.chance(0.15) {
-                                vec![cylindrical(&mut d, spacing)]
-                            } else {
-                                (0..1 + d.next() % 3)
-                                    .map(|_| {
-                                        let pieces = 1 + (d.next() % 4) as usize;
-                                        planar(&mut d, pieces, spacing)
-                                    })
-                                    .collect()
-                            };
-                            let offset = Vec3::new(
-                                d.range(-100.0, 100.0),
-                                d.range(-100.0, 100.0),
-                                d.range(-100.0, 100.0),
-                            );
-                            let rules = rules(&mut d);
-                            let case_data = build(&strokes, offset, &rules);
-                            let r = check(&case_data, &format!("random case {case}"));
-                            worst.0 = worst.0.max(r.cross_track);
-                            worst.1 = worst.1.max(r.tilt - largest_tilt(&case_data.rules));
                         }
-                        worst
+                        tally
                     })
                     .unwrap()
             })
@@ -612,12 +669,83 @@ fn random_strokes_finish() {
         handles
             .into_iter()
             .map(|h| h.join().unwrap())
-            .fold((0.0f32, 0.0f32), |a, b| (a.0.max(b.0), a.1.max(b.1)))
+            .fold(Tally::default(), Tally::merge)
     });
     eprintln!(
-        "{cases} random strokes in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad (bound {TILT_OVERSHOOT})",
+        "{cases} random strokes in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad, at most {:.0} % of its case's allowance; {} broke an invariant",
         started.elapsed().as_secs_f32(),
-        worst.0,
-        worst.1
+        tally.cross_track,
+        tally.overshoot,
+        100.0 * tally.allowance_used,
+        tally.failures.len()
     );
+    assert!(
+        tally.failures.is_empty(),
+        "{} of {cases} strokes broke an invariant:\n{}",
+        tally.failures.len(),
+        tally.failures.join("\n")
+    );
+}
+
+/// Random case `case`: 1 to 3 planar strokes or one over a cylinder, random spacing, rules
+/// and offset, all drawn from a generator seeded by the case number.
+fn random_case(case: u64) -> Case {
+    let mut d = Draw(0x9e37_79b9_7f4a_7c15 ^ (case + 1).wrapping_mul(0xd1b5_4a32_d192_ed03));
+    let spacing = if d.chance(0.2) {
+        d.range(0.0005, 0.002)
+    } else {
+        d.range(0.002, 0.005)
+    };
+    // Planar strokes share the tool axis, so a transit between two of them turns the tool
+    // about its axis only; a cylindrical stroke runs alone (its axis follows the surface).
+    let strokes: Vec<Stroke> = if d.chance(0.15) {
+        vec![cylindrical(&mut d, spacing)]
+    } else {
+        (0..1 + d.next() % 3)
+            .map(|_| {
+                let pieces = 1 + (d.next() % 4) as usize;
+                planar(&mut d, pieces, spacing)
+            })
+            .collect()
+    };
+    let offset = Vec3::new(
+        d.range(-100.0, 100.0),
+        d.range(-100.0, 100.0),
+        d.range(-100.0, 100.0),
+    );
+    let rules = rules(&mut d);
+    build(&strokes, offset, &rules)
+}
+
+/// What a batch of random cases measured, and the ones that broke an invariant.
+#[derive(Default)]
+struct Tally {
+    cross_track: f32,
+    overshoot: f32,
+    /// The largest share of its case's tilt allowance (bound − commanded) a run used.
+    allowance_used: f32,
+    failures: Vec<String>,
+}
+
+impl Tally {
+    fn add(&mut self, case: u64, data: &Case) {
+        match verify(data) {
+            Ok(r) => {
+                let commanded = largest_tilt(&data.rules);
+                let allowance = tilt_bound(&ControlParams::default(), data) - commanded;
+                self.cross_track = self.cross_track.max(r.cross_track);
+                self.overshoot = self.overshoot.max(r.tilt - commanded);
+                self.allowance_used = self.allowance_used.max((r.tilt - commanded) / allowance);
+            }
+            Err(broken) => self.failures.push(format!("random case {case}: {broken}")),
+        }
+    }
+
+    fn merge(mut self, other: Tally) -> Tally {
+        self.cross_track = self.cross_track.max(other.cross_track);
+        self.overshoot = self.overshoot.max(other.overshoot);
+        self.allowance_used = self.allowance_used.max(other.allowance_used);
+        self.failures.extend(other.failures);
+        self
+    }
 }

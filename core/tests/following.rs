@@ -210,3 +210,43 @@ fn a_velocity_rule_scales_the_steady_speed_by_its_factor_on_any_robot() {
         }
     }
 }
+
+/// A velocity rule changes how fast the tool goes, not how its tilt rings: a tilt stepped on
+/// from rest overshoots by the fraction M = exp(−π ζ / √(1 − ζ²)) of a second-order mode with
+/// ζ = (c + kd) / (2 √(kp I)) at every factor from 1 to 3 (before 0.9 the factor raised the
+/// stiffness alone and a ×3 rule rang with ζ / √3: 43 % instead of 21 % on the default robot).
+#[test]
+fn a_velocity_rule_keeps_the_tilts_overshoot() {
+    let path = l_path(0.5);
+    let paint_line = ControlParams {
+        kp_angular: 60.0,
+        kd_angular: 2.0,
+        body: RigidBody {
+            inertia: [0.4, 0.4, 0.2],
+            ..RigidBody::default()
+        },
+        ..ControlParams::default()
+    };
+    let tilt = 0.4;
+    for robot in [ControlParams::default(), paint_line] {
+        let damping = robot.body.angular_damping + robot.kd_angular;
+        let zeta = damping / (2.0 * (robot.kp_angular * robot.body.inertia[0]).sqrt());
+        let expected = (-core::f32::consts::PI * zeta / (1.0 - zeta * zeta).sqrt()).exp();
+        for k in [1.0, 1.8, 3.0] {
+            let rules = rules(&[
+                (RuleKind::VelocityScale, Target::Straight, k),
+                (RuleKind::OrientationOffset, Target::Straight, tilt),
+            ]);
+            let out = run(&path, &rules, robot, 4_000);
+            let peak = out
+                .iter()
+                .map(|o| angle_between(&o.pose.tool_axis(), &o.reference.tool_axis()))
+                .fold(0.0, f32::max);
+            let overshoot = (peak - tilt) / tilt;
+            assert!(
+                (overshoot - expected).abs() < 0.03,
+                "ζ {zeta:.3}, ×{k}: the tilt overshot by {overshoot:.3} of its step, the mode's is {expected:.3}"
+            );
+        }
+    }
+}

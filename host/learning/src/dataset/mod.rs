@@ -28,7 +28,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 4;
+pub const GENERATOR_VERSION: u32 = 5;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
