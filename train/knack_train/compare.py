@@ -7,7 +7,8 @@ import json
 import sys
 
 KEYS = [("n",), ("combined_f1",), ("velocity_scale", "f1"), ("velocity_scale", "mae"),
-        ("orientation_offset", "f1"), ("orientation_offset", "mae")]
+        ("orientation_offset", "f1"), ("orientation_offset", "mae"),
+        ("calibration", "velocity_scale"), ("calibration", "orientation_offset")]
 
 
 def main():

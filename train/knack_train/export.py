@@ -23,7 +23,23 @@ def example(split, n=3):
             per_sample["sa2_centroids"], per_sample["sa2_groups"])
 
 
-def export(model, manifest, split, path):
+def seen(manifest, split):
+    """What the training demonstrations span, for the Rust side's warning of unusual ones:
+    their lengths in feature steps and their straight paces (per demonstration, the element
+    n // 2 of its n sorted straight-step speeds; knack-learning's `straight_pace`)."""
+    speed, corner = (manifest["features"].index(k) for k in ("speed", "corner"))
+    lengths, paces = np.diff(split.offsets), []
+    for a, b in zip(split.offsets[:-1], split.offsets[1:]):
+        rows = split.features[a:b]
+        straight = np.sort(rows[rows[:, corner] == 0.0, speed])
+        if len(straight):
+            paces.append(float(straight[len(straight) // 2]))
+    return {"steps": [int(lengths.min()), int(lengths.max())],
+            "straight_pace": [min(paces), max(paces)] if paces else [0.0, float("inf")]}
+
+
+def export(model, manifest, split, path, train=None):
+    """Writes the ONNX file; `train` (the training split) gives the `seen` metadata."""
     model.eval()
     args = example(split)
     dynamic = {"features": {0: "batch", 1: "steps"}, "mask": {0: "batch", 1: "steps"}}
@@ -45,6 +61,8 @@ def export(model, manifest, split, path):
         "family": manifest["spec"]["family"],
         "robot": json.dumps(manifest["robot"]),
     }
+    if train is not None:
+        meta["seen"] = json.dumps(seen(manifest, train))
     for k, v in meta.items():
         graph.metadata_props.add(key=k, value=v)
     onnx.checker.check_model(graph)
@@ -83,7 +101,8 @@ def main():
     model = RuleNet(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
                     state["value_mean"].tolist(), state["value_std"].tolist())
     model.load_state_dict(state)
-    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out)
+    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out,
+           train=load_split(args.data, "train"))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """The metrics of docs/formats.md, defined once (the Rust `knack eval` implements the same):
 macro F1 over straight / corner / none per rule (a class absent from both truth and prediction
 is left out of the mean), MAE per rule over samples whose true class is not none, and the
-combined F1 as the mean of the two rules' macro F1."""
+combined F1 as the mean of the two rules' macro F1, and each rule's expected calibration error."""
 import numpy as np
 
 RULES = ("velocity_scale", "orientation_offset")
@@ -18,7 +18,19 @@ def macro_f1(truth, pred, classes=3):
     return float(np.mean(scores)) if scores else 1.0
 
 
-def metrics(true_classes, true_values, pred_classes, pred_values):
+def calibration_error(truth, pred, confidence, bins=10):
+    """Expected calibration error: confidences in 10 equal bins over 0..1 (exactly 1 in the
+    last); each bin's |accuracy - mean confidence| weighted by its share of the samples."""
+    idx = np.minimum((confidence.astype(np.float32) * np.float32(bins)).astype(np.int64), bins - 1)
+    ece = 0.0
+    for b in range(bins):
+        m = idx == b
+        if m.any():
+            ece += m.mean() * abs(float((truth[m] == pred[m]).mean()) - float(confidence[m].astype(np.float64).mean()))
+    return float(ece)
+
+
+def metrics(true_classes, true_values, pred_classes, pred_values, confidences=None):
     out = {"n": int(len(true_classes))}
     f1s = []
     for k, name in enumerate(RULES):
@@ -28,4 +40,7 @@ def metrics(true_classes, true_values, pred_classes, pred_values):
         out[name] = {"f1": f1, "mae": mae}
         f1s.append(f1)
     out["combined_f1"] = float(np.mean(f1s))
+    if confidences is not None:
+        out["calibration"] = {name: calibration_error(true_classes[:, k], pred_classes[:, k], confidences[:, k])
+                              for k, name in enumerate(RULES)}
     return out

@@ -58,7 +58,7 @@ def turned(cloud, rng):
 
 def predict(model, split, batch_size=64):
     model.eval()
-    classes, values = [], []
+    classes, values, confidences = [], [], []
     with torch.no_grad():
         for idx in batches(split, batch_size):
             x, mask, cloud, inverse, _, _ = collate(split, idx)
@@ -66,12 +66,13 @@ def predict(model, split, batch_size=64):
             v, o, z = model.heads(model.trajectory(x, mask), cad)
             classes.append(torch.stack([v.argmax(-1), o.argmax(-1)], -1).numpy())
             values.append((z * model.value_std + model.value_mean).numpy())
-    return np.concatenate(classes), np.concatenate(values)
+            confidences.append(torch.stack([v.softmax(-1).amax(-1), o.softmax(-1).amax(-1)], -1).numpy())
+    return np.concatenate(classes), np.concatenate(values), np.concatenate(confidences)
 
 
 def evaluate(model, split):
-    c, v = predict(model, split)
-    return metrics(split.classes, split.values, c, v)
+    c, v, p = predict(model, split)
+    return metrics(split.classes, split.values, c, v, p)
 
 
 def score(m):
@@ -133,7 +134,7 @@ def train(args):
     for extra in args.zero_shot:
         whole = concat([load_split(extra, s) for s in ("train", "val", "test")])
         result.setdefault("zero_shot", {})[Path(extra).name] = evaluate(model, whole)
-    export(model, manifest, te if len(te) else tr, out.with_suffix(".onnx"))
+    export(model, manifest, te if len(te) else tr, out.with_suffix(".onnx"), train=tr)
     out.with_suffix(".metrics.json").write_text(json.dumps(result, indent=2))
     print(json.dumps({k: result[k] for k in ("n", "velocity_scale", "orientation_offset", "combined_f1")}))
 

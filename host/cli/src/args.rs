@@ -71,10 +71,10 @@ pub fn read_demonstration(
     Ok((demo, knack_learning::features::Pace::of(robot)))
 }
 
-/// Prints an inference's pace warning, if any, on standard error as
+/// Prints an inference's warnings, if any, on standard error as
 /// `<command>: warning: FILE: ...`.
-pub fn warn_of_pace(command: &str, file: &Path, inferred: &knack_learning::Inference) {
-    if let Some(warning) = &inferred.pace_warning {
+pub fn warn_of_unusual(command: &str, file: &Path, inferred: &knack_learning::Inference) {
+    for warning in &inferred.warnings {
         eprintln!("{command}: warning: {}: {warning}", file.display());
     }
 }

@@ -40,11 +40,13 @@ pub fn evaluate(
     let mut classes = Vec::with_capacity(data.len());
     let mut values = Vec::with_capacity(data.len());
     let mut injected = Vec::with_capacity(data.len());
+    let mut confidence = Vec::with_capacity(data.len());
     for (i, &object) in data.object.iter().enumerate() {
         let inferred = model.infer_embedded(data.features_of(i), &embeddings[object])?;
         classes.push(inferred.class_index);
         values.push(inferred.raw_values);
         injected.push(inferred.rules.map(|r| r.value));
+        confidence.push(inferred.confidence);
         progress(1);
     }
     let network = metrics(&data.classes, &data.values, &classes, &values);
@@ -60,7 +62,9 @@ pub fn evaluate(
         })
         .collect();
     Ok(Evaluation {
-        metrics: network.with_injected(&injected),
+        metrics: network
+            .with_injected(&injected)
+            .with_calibration(&data.classes, &classes, &confidence),
         predictions,
     })
 }

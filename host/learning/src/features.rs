@@ -217,13 +217,7 @@ fn spin(a: &Sample, b: &Sample) -> f64 {
 /// millimetres read as metres, times in milliseconds read as seconds). `None` when the
 /// demonstration's pace is in range, or it has no straight steps.
 pub fn pace_warning(features: &[[f32; FEATURES]], pace: Pace) -> Option<String> {
-    let mut speeds: Vec<f32> = features
-        .iter()
-        .filter(|f| f[CORNER_FLAG] == 0.0)
-        .map(|f| f[SPEED])
-        .collect();
-    speeds.sort_by(f32::total_cmp);
-    let ratio = *speeds.get(speeds.len() / 2)?;
+    let ratio = straight_pace(features)?;
     let (lo, hi) = knack_core::RuleKind::VelocityScale.range();
     if (lo / 2.0..=hi * 2.0).contains(&ratio) {
         return None;
@@ -240,6 +234,19 @@ pub fn pace_warning(features: &[[f32; FEATURES]], pace: Pace) -> Option<String> 
         ratio * pace.nominal_speed,
         pace.nominal_speed
     ))
+}
+
+/// The median speed over the straight steps, over the nominal speed (the element at index
+/// n / 2 of the n sorted values; the trainer's export takes the same for the model's `seen`
+/// range); `None` without straight steps.
+pub fn straight_pace(features: &[[f32; FEATURES]]) -> Option<f32> {
+    let mut speeds: Vec<f32> = features
+        .iter()
+        .filter(|f| f[CORNER_FLAG] == 0.0)
+        .map(|f| f[SPEED])
+        .collect();
+    speeds.sort_by(f32::total_cmp);
+    speeds.get(speeds.len() / 2).copied()
 }
 
 /// Largest spread of the middle 40 % of a steady-state reading (speed factor, or radians) for

@@ -18,7 +18,8 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, pace_warning, resample, straight_steady_state, Pace, FEATURES, FEATURE_NAMES,
+    features, pace_warning, resample, straight_pace, straight_steady_state, Pace, FEATURES,
+    FEATURE_NAMES,
     SAMPLE_SPACING,
 };
 use crate::labels::target_of;
@@ -79,6 +80,7 @@ pub struct RuleModel {
     cloud: CloudSpec,
     family: String,
     robot: TrainedRobot,
+    seen: Option<Seen>,
 }
 
 /// The robot a model's training demonstrations ran on, from its metadata.
@@ -109,9 +111,51 @@ pub struct Inference {
     /// trainer does), before a `none` class neutralises them or a steady-state reading
     /// replaces them.
     pub raw_values: [f32; 2],
-    /// Set by [`RuleModel::infer_demonstration`] when the demonstration's pace is far from its
-    /// robot's ([`pace_warning`]).
-    pub pace_warning: Option<String>,
+    /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: its
+    /// pace far from its robot's ([`pace_warning`]), or its length or pace outside what the
+    /// model was trained on ([`Seen`]). The rules are inferred all the same.
+    pub warnings: Vec<String>,
+}
+
+/// What the model's training demonstrations spanned (metadata `seen`, written by the
+/// trainer's export from the training split): their lengths in feature steps, and their
+/// [`straight_pace`]s.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Deserialize)]
+pub struct Seen {
+    pub steps: [usize; 2],
+    pub straight_pace: [f32; 2],
+}
+
+impl Seen {
+    /// How far outside the training span a length may be before it is unusual (either way).
+    const STEPS_MARGIN: f32 = 2.0;
+    /// How far outside the training span a pace may be before it is unusual (either way).
+    const PACE_MARGIN: f32 = 1.25;
+
+    /// A sentence per way `features` lie outside this span, with margins.
+    pub fn unusual(&self, features: &[[f32; FEATURES]]) -> Vec<String> {
+        let mut out = Vec::new();
+        let steps = features.len() as f32;
+        let [lo, hi] = self.steps.map(|s| s as f32);
+        if steps < lo / Self::STEPS_MARGIN || steps > hi * Self::STEPS_MARGIN {
+            out.push(format!(
+                "the demonstration is {} samples long ({:.2} m at {SAMPLE_SPACING} m), the model was trained on {} to {}: its rules may be off",
+                features.len(),
+                steps * SAMPLE_SPACING,
+                self.steps[0],
+                self.steps[1]
+            ));
+        }
+        let [lo, hi] = self.straight_pace;
+        if let Some(pace) = straight_pace(features) {
+            if pace < lo / Self::PACE_MARGIN || pace > hi * Self::PACE_MARGIN {
+                out.push(format!(
+                    "the demonstration's straights run at {pace:.3} times the nominal speed, the model was trained on {lo:.3} to {hi:.3}: its rules may be off"
+                ));
+            }
+        }
+        out
+    }
 }
 
 impl RuleModel {
@@ -179,6 +223,12 @@ impl RuleModel {
             .map_err(|e| incompatible(format!("metadata `cloud`: {e}")))?;
         let robot: TrainedRobot = serde_json::from_str(&get("robot")?)
             .map_err(|e| incompatible(format!("metadata `robot`: {e}")))?;
+        // Models exported before 0.9 carry no span; they get no warning of it.
+        let seen: Option<Seen> = meta
+            .get("seen")
+            .map(|s| serde_json::from_str(s))
+            .transpose()
+            .map_err(|e| incompatible(format!("metadata `seen`: {e}")))?;
         let model = onnx
             .model_for_proto_model(&proto)
             .map_err(|e| unreadable(format!("{e:#}")))?;
@@ -231,6 +281,7 @@ impl RuleModel {
             cloud,
             family: get("family")?,
             robot,
+            seen,
         };
         // A graph that cannot be planned fails here, not at the first demonstration.
         model
@@ -285,8 +336,12 @@ impl RuleModel {
     ) -> Result<Inference, ModelError> {
         let cloud = self.cloud.cloud(cad, CLOUD_SEED);
         let features = features(&resample(demo.iter().copied()), pace);
+        let mut warnings: Vec<String> = pace_warning(&features, pace).into_iter().collect();
+        if let Some(seen) = &self.seen {
+            warnings.extend(seen.unusual(&features));
+        }
         Ok(Inference {
-            pace_warning: pace_warning(&features, pace),
+            warnings,
             ..self.infer(&features, &cloud)?
         })
     }
@@ -388,7 +443,7 @@ impl RuleModel {
             confidence: [vp, op],
             class_index: [vc, oc],
             raw_values: raw,
-            pace_warning: None,
+            warnings: Vec::new(),
         })
     }
 }
@@ -428,4 +483,37 @@ fn tensor_from<T: Datum + Copy>(shape: &[usize], data: Vec<T>) -> Result<Tensor,
     tract_ndarray::Array::from_shape_vec(shape, data)
         .map(Tensor::from)
         .map_err(|e| ModelError::Run(format!("input shape {shape:?}: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::indexing_slicing)]
+    use super::*;
+    use crate::features::SPEED;
+
+    fn steps(n: usize, pace: f32) -> Vec<[f32; FEATURES]> {
+        let mut row = [0.0; FEATURES];
+        row[SPEED] = pace;
+        vec![row; n]
+    }
+
+    /// Invariant: inside the span (with its margins) nothing is unusual; a length or a pace
+    /// beyond a margin either way is named, with the span.
+    #[test]
+    fn a_demonstration_outside_the_training_span_is_named() {
+        let seen = Seen {
+            steps: [100, 800],
+            straight_pace: [0.1, 3.0],
+        };
+        for (n, pace) in [(100, 1.0), (51, 0.09), (1_599, 3.7)] {
+            assert!(seen.unusual(&steps(n, pace)).is_empty(), "{n} {pace}");
+        }
+        let short = seen.unusual(&steps(40, 1.0));
+        assert!(short.len() == 1 && short[0].contains("40 samples long"), "{short:?}");
+        let long = seen.unusual(&steps(2_000, 1.0));
+        assert!(long.len() == 1 && long[0].contains("100 to 800"), "{long:?}");
+        let fast = seen.unusual(&steps(300, 4.0));
+        assert!(fast.len() == 1 && fast[0].contains("4.000 times"), "{fast:?}");
+        assert_eq!(seen.unusual(&steps(20, 0.01)).len(), 2);
+    }
 }

@@ -13,6 +13,7 @@ pub mod features;
 pub mod infer;
 pub mod labels;
 pub mod metrics;
+pub mod recording;
 pub mod scene;
 pub mod transfer;
 

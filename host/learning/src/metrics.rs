@@ -1,7 +1,8 @@
 //! Evaluation metrics, defined as in docs/formats.md and `train/knack_train/metrics.py` (the two
 //! must agree to 1e-4 on the same model and split): macro F1 over straight / corner / none per
 //! rule, leaving out a class absent from both truth and prediction; MAE per rule over samples
-//! whose true class is not none; combined F1 = mean of the two rules' macro F1.
+//! whose true class is not none; combined F1 = mean of the two rules' macro F1; the expected
+//! calibration error of each rule's class confidence ([`calibration_error`]).
 
 use crate::labels::NONE;
 use serde::{Deserialize, Serialize};
@@ -58,6 +59,41 @@ pub struct Metrics {
     /// is `none`, steady-state readings on straights: see `infer::Inference`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub injected: Option<Injected>,
+    /// The expected calibration error of each rule's class confidence.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<Calibration>,
+}
+
+/// Expected calibration errors, per rule ([`calibration_error`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Calibration {
+    pub velocity_scale: f64,
+    pub orientation_offset: f64,
+}
+
+/// Bins of [`calibration_error`].
+const CALIBRATION_BINS: usize = 10;
+
+/// The expected calibration error of predicted classes with their confidences: the
+/// confidences fall into 10 equal bins over 0..1 (exactly 1 into the last); each bin's
+/// |accuracy − mean confidence|, weighted by its share of the samples. 0 is perfectly
+/// calibrated: of the predictions made with confidence 0.9, 90 % are right.
+pub fn calibration_error(truth: &[usize], pred: &[usize], confidence: &[f32]) -> f64 {
+    let mut bins = [(0usize, 0usize, 0.0f64); CALIBRATION_BINS];
+    for ((&t, &p), &c) in truth.iter().zip(pred).zip(confidence) {
+        let b = ((c * CALIBRATION_BINS as f32) as usize).min(CALIBRATION_BINS - 1);
+        if let Some(bin) = bins.get_mut(b) {
+            *bin = (bin.0 + 1, bin.1 + usize::from(t == p), bin.2 + f64::from(c));
+        }
+    }
+    let n = truth.len().max(1) as f64;
+    bins.iter()
+        .filter(|(count, _, _)| *count > 0)
+        .map(|&(count, right, sum)| {
+            let k = count as f64;
+            k / n * (right as f64 / k - sum / k).abs()
+        })
+        .sum()
 }
 
 /// The metrics of predicted classes and values against the truth, per rule (velocity,
@@ -92,10 +128,32 @@ pub fn metrics(
         orientation_offset,
         combined_f1: (velocity_scale.f1 + orientation_offset.f1) / 2.0,
         injected: None,
+        calibration: None,
     }
 }
 
 impl Metrics {
+    /// These metrics with the calibration errors of `confidence` (per sample and rule, the
+    /// confidence of the predicted class `pred_class`).
+    pub fn with_calibration(
+        mut self,
+        true_class: &[[usize; 2]],
+        pred_class: &[[usize; 2]],
+        confidence: &[[f32; 2]],
+    ) -> Self {
+        let ece = |k: usize| {
+            let t: Vec<usize> = true_class.iter().map(|c| c[k]).collect();
+            let p: Vec<usize> = pred_class.iter().map(|c| c[k]).collect();
+            let c: Vec<f32> = confidence.iter().map(|c| c[k]).collect();
+            calibration_error(&t, &p, &c)
+        };
+        self.calibration = Some(Calibration {
+            velocity_scale: ece(0),
+            orientation_offset: ece(1),
+        });
+        self
+    }
+
     /// These metrics with the value errors of `injected` (the same samples scored on the
     /// values knack injects).
     pub fn with_injected(mut self, injected: &Metrics) -> Self {
@@ -108,5 +166,29 @@ impl Metrics {
             },
         });
         self
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Invariant: predictions right as often as their confidence says score 0; a model sure
+    /// of itself and always wrong scores its confidence; the bins weigh by their share.
+    #[test]
+    fn calibration_error_measures_the_gap_between_confidence_and_accuracy() {
+        // Ten predictions at 0.8, eight right; ten at 0.35, three or four right (0.35 ± 0.05).
+        let truth = [0usize; 20];
+        let mut pred = [0usize; 20];
+        let mut confidence = [0.8f32; 20];
+        pred[8..10].fill(1);
+        confidence[10..].fill(0.35);
+        pred[13..20].fill(1);
+        // 0.8 bin: |0.8 - 0.8| = 0; 0.3 bin: |0.3 - 0.35| = 0.05, half the samples.
+        let e = calibration_error(&truth, &pred, &confidence);
+        assert!((e - 0.025).abs() < 1e-6, "{e}");
+        let wrong = calibration_error(&[0; 4], &[1; 4], &[0.9; 4]);
+        assert!((wrong - 0.9).abs() < 1e-6, "{wrong}");
+        assert_eq!(calibration_error(&[2; 3], &[2; 3], &[1.0; 3]), 0.0);
     }
 }

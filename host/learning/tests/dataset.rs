@@ -3,15 +3,21 @@
 use knack_geometry::Family;
 use knack_learning::dataset::{generate, Spec};
 use knack_learning::features::FEATURES;
+use knack_learning::recording::Recording;
 use ndarray::{Array1, Array2, Array3};
 use ndarray_npy::NpzReader;
 
 fn run(family: Family, threads: usize, dir: &std::path::Path) {
+    run_recorded(family, threads, dir, Recording::default());
+}
+
+fn run_recorded(family: Family, threads: usize, dir: &std::path::Path, recording: Recording) {
     let spec = Spec {
         family,
         count: 30,
         seed: 11,
         demos_per_object: 3,
+        recording,
         robot: knack_core::ControlParams::default(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -67,4 +73,41 @@ fn output_is_byte_identical_for_one_and_two_threads_and_reads_back() {
     assert_eq!(manifest["shapes"]["train"]["features"][1], FEATURES);
     assert_eq!(manifest["feature_std"].as_array().unwrap().len(), FEATURES);
     assert_eq!(manifest["features"][FEATURES - 1], "corner");
+}
+
+/// Invariant: a degraded recording changes the features but not the labels (the rules are
+/// drawn from their own stream), is the same bytes for one and two threads, and is in the
+/// manifest.
+#[test]
+fn a_recording_degrades_the_features_and_keeps_the_labels() {
+    let device = Recording {
+        rate_hz: Some(20.0),
+        position_noise: 0.001,
+        orientation_noise: 0.01,
+        tremor: 0.001,
+        time_jitter: 0.002,
+    };
+    let (exact, one, two) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    run(Family::Ushape, 2, exact.path());
+    run_recorded(Family::Ushape, 1, one.path(), device);
+    run_recorded(Family::Ushape, 2, two.path(), device);
+    let read = |dir: &std::path::Path, name: &str| std::fs::read(dir.join(name)).unwrap();
+    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
+        assert!(read(one.path(), name) == read(two.path(), name), "{name} differs");
+    }
+    let array = |dir: &std::path::Path, name: &str| -> Array1<i64> {
+        let mut npz = NpzReader::new(std::fs::File::open(dir.join("train.npz")).unwrap()).unwrap();
+        npz.by_name(name).unwrap()
+    };
+    for name in ["velocity_class", "orientation_class", "object"] {
+        assert_eq!(array(exact.path(), name), array(one.path(), name), "{name}");
+    }
+    assert!(read(exact.path(), "train.npz") != read(one.path(), "train.npz"));
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&read(one.path(), "manifest.json")).unwrap();
+    assert_eq!(manifest["recording"]["rate_hz"], 20.0, "{manifest}");
 }

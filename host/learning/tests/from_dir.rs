@@ -92,6 +92,7 @@ fn generate(parts: &Path, out: &Path, threads: usize) {
         count: 22,
         seed: 5,
         demos_per_object: 3,
+        recording: Default::default(),
         robot: knack_core::ControlParams::default(),
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -331,6 +332,7 @@ fn a_path_in_millimetres_is_refused_by_name_until_its_unit_is_given() {
         count: 3,
         seed: 1,
         demos_per_object: 1,
+        recording: Default::default(),
         robot: knack_core::ControlParams::default(),
     };
     generate_from(&spec, out.path(), &|_| {}).unwrap();
@@ -347,6 +349,7 @@ fn too_few_objects_for_the_parts_is_refused_and_nothing_is_written() {
         count: 9,
         seed: 0,
         demos_per_object: 3,
+        recording: Default::default(),
         robot: knack_core::ControlParams::default(),
     };
     let text = generate_from(&spec, out.path(), &|_| {})

@@ -5,6 +5,7 @@ use crate::args::LengthUnit;
 use anyhow::Result;
 use knack_geometry::{Family, Units};
 use knack_learning::dataset::{generate, generate_from, read_parts, PartsSpec, Spec, Summary};
+use knack_learning::recording::Recording;
 use std::path::PathBuf;
 
 /// Generate a dataset: DIR/{train,val,test}.npz (split 80/10/10 by workpiece) and
@@ -34,9 +35,49 @@ pub struct Args {
     demos_per_object: u64,
     #[command(flatten)]
     robot: crate::args::RobotArg,
+    #[command(flatten)]
+    device: Device,
     /// Dataset folder to write (made if missing; the four files in it are replaced).
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
+}
+
+/// How the demonstrations are recorded, as a teaching device would (docs/cli.md): every
+/// controller tick exactly unless one of these is given.
+#[derive(clap::Args)]
+#[command(next_help_heading = "Recording")]
+struct Device {
+    /// Samples per second the device records (at most the robot's rate) [default: every tick].
+    #[arg(long, value_name = "HZ")]
+    record_hz: Option<f64>,
+    /// Standard deviation of Gaussian noise on each position axis, metres.
+    #[arg(long, value_name = "M", default_value_t = 0.0, hide_default_value = true)]
+    position_noise: f64,
+    /// Standard deviation of each component of a random rotation on each orientation, radians.
+    #[arg(long, value_name = "RAD", default_value_t = 0.0, hide_default_value = true)]
+    orientation_noise: f64,
+    /// Amplitude of a hand's tremor wobble on the position (the reference's human noise),
+    /// metres.
+    #[arg(long, value_name = "M", default_value_t = 0.0, hide_default_value = true)]
+    tremor: f64,
+    /// Standard deviation of the time-stamp jitter, seconds (needs --record-hz).
+    #[arg(long, value_name = "S", default_value_t = 0.0, hide_default_value = true)]
+    time_jitter: f64,
+}
+
+impl Device {
+    /// The recording, checked against the robot's rate.
+    fn recording(&self, robot: &knack_core::ControlParams) -> Result<Recording> {
+        let recording = Recording {
+            rate_hz: self.record_hz,
+            position_noise: self.position_noise,
+            orientation_noise: self.orientation_noise,
+            tremor: self.tremor,
+            time_jitter: self.time_jitter,
+        };
+        recording.validate(robot.rate_hz)?;
+        Ok(recording)
+    }
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -61,12 +102,14 @@ pub fn run(args: Args) -> Result<()> {
 }
 
 fn on_family(args: &Args, family: Family) -> Result<Summary> {
+    let robot = args.robot.params("generate")?;
     let spec = Spec {
         family,
         count: args.count as usize,
         seed: args.seed,
         demos_per_object: args.demos_per_object as usize,
-        robot: args.robot.params("generate")?,
+        recording: args.device.recording(&robot)?,
+        robot,
     };
     Ok(with_progress(args.count, |progress| {
         generate(&spec, &args.out, progress)
@@ -79,12 +122,14 @@ fn on_parts(args: &Args, folder: &std::path::Path) -> Result<(Summary, String)> 
     for notice in parts.parts.iter().flat_map(|p| &p.notices) {
         eprintln!("generate: notice: {notice}");
     }
+    let robot = args.robot.params("generate")?;
     let spec = PartsSpec {
         parts: &parts,
         count: args.count as usize,
         seed: args.seed,
         demos_per_object: args.demos_per_object as usize,
-        robot: args.robot.params("generate")?,
+        recording: args.device.recording(&robot)?,
+        robot,
     };
     let summary = with_progress(args.count, |progress| {
         generate_from(&spec, &args.out, progress)

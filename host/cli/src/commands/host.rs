@@ -49,7 +49,7 @@ pub fn run(args: Args) -> Result<()> {
     let robot = args.robot.params("host")?;
     let (demo, cad, pace) = args.demonstration.read(&robot)?;
     let inferred = model.infer_demonstration(&demo, &cad, pace)?;
-    crate::args::warn_of_pace("host", &args.demonstration.demo, &inferred);
+    crate::args::warn_of_unusual("host", &args.demonstration.demo, &inferred);
     eprintln!(
         "host: inferred {}",
         rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")

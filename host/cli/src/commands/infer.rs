@@ -1,7 +1,7 @@
 //! `knack infer`: the rules a demonstration shows.
 
 use crate::args::{
-    print_json, read_demonstration, warn_of_pace, ModelArg, RecordingArgs, RobotArg, UnitsArg,
+    print_json, read_demonstration, warn_of_unusual, ModelArg, RecordingArgs, RobotArg, UnitsArg,
 };
 use anyhow::Result;
 use knack_formats::read_mesh;
@@ -39,6 +39,6 @@ pub fn run(args: Args) -> Result<()> {
     let (demo, pace) = read_demonstration(&args.traj, units, &args.recording, &robot)?;
     let cad = read_mesh(&args.cad)?;
     let inferred = model.infer_demonstration(&demo, &cad, pace)?;
-    warn_of_pace("infer", &args.traj, &inferred);
+    warn_of_unusual("infer", &args.traj, &inferred);
     print_json(&RulesFile::new(&inferred.rules, Some(&inferred.confidence)))
 }

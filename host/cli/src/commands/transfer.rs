@@ -75,7 +75,7 @@ pub fn run(args: Args) -> Result<()> {
         .map(read_rules_json)
         .transpose()?;
     let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path, params)?;
-    crate::args::warn_of_pace("transfer", &args.demonstration.demo, &inferred);
+    crate::args::warn_of_unusual("transfer", &args.demonstration.demo, &inferred);
     let fidelity = match &truth {
         Some(rules) => {
             let truth = simulate_all(&*path, rules, params, None)?;

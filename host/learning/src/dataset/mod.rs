@@ -18,6 +18,7 @@ pub use rules::draw_rules;
 pub use write::{Summary, ARRAYS};
 
 use crate::features::{features, Pace, Resampler, FEATURES};
+use crate::recording::{Recorder, Recording};
 use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Sample;
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
@@ -39,6 +40,9 @@ pub struct Spec {
     pub demos_per_object: usize,
     /// The robot the demonstrations are simulated on.
     pub robot: ControlParams,
+    /// How each demonstration is recorded (the manifest's `recording`).
+    #[serde(skip)]
+    pub recording: Recording,
 }
 
 impl Spec {
@@ -71,6 +75,7 @@ pub(crate) trait Draw: Sync {
     fn seed(&self) -> u64;
     /// The robot the demonstrations are simulated on.
     fn robot(&self) -> ControlParams;
+    fn recording(&self) -> Recording;
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError>;
     /// The manifest's `spec`, and any keys it adds (each object's part, for user parts), given
     /// the object indices of each split.
@@ -92,6 +97,10 @@ impl Draw for Spec {
 
     fn robot(&self) -> ControlParams {
         self.robot
+    }
+
+    fn recording(&self) -> Recording {
+        self.recording
     }
 
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
@@ -160,20 +169,34 @@ fn mix(seed: u64, object: usize, stream: u64) -> u64 {
 }
 
 /// Simulates `path` with `rules` on the robot `params` and returns the resampled
-/// demonstration.
+/// demonstration, every tick recorded exactly.
 pub fn demonstrate<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
     params: ControlParams,
 ) -> Result<Vec<Sample>, SimulateError> {
+    let exact = Recording::default().recorder(params.rate_hz, 0);
+    demonstrate_recorded(path, rules, params, exact)
+}
+
+/// [`demonstrate`], the samples taken and degraded by `recorder` before they are resampled.
+pub fn demonstrate_recorded<const N: usize>(
+    path: &Path<N>,
+    rules: &RuleSet,
+    params: ControlParams,
+    mut recorder: Recorder,
+) -> Result<Vec<Sample>, SimulateError> {
     let dt = f64::from(params.dt());
     let mut resampler = Resampler::default();
     simulate(path, rules, params, None, |o| {
-        resampler.push(Sample {
+        let tick = Sample {
             t: o.tick as f64 * dt,
             position: o.pose.position,
             orientation: o.pose.orientation,
-        })
+        };
+        if let Some(recorded) = recorder.record(tick) {
+            resampler.push(recorded);
+        }
     })?;
     Ok(resampler.finish())
 }
@@ -190,32 +213,33 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
     let demos = demos(
         &path,
-        spec.robot,
+        (spec.robot, spec.recording),
         spec.demos_on(index),
-        mix(spec.seed, index, 2),
-        index,
+        (spec.seed, index),
     )?;
     Ok(Object { cloud, demos })
 }
 
-/// `count` demonstrations on `path` of object `index` by `robot`, each with rules drawn from
-/// `seed`'s generator in turn.
+/// `count` demonstrations on `path` of object `index` of the dataset seeded `seed`, by `robot`
+/// as `recording` records them, each with rules drawn from the object's rule stream in turn
+/// and its recording noise from a stream of its own (so the rules do not depend on it).
 fn demos(
     path: &HostPath,
-    robot: ControlParams,
+    (robot, recording): (ControlParams, Recording),
     count: usize,
-    seed: u64,
-    index: usize,
+    (seed, index): (u64, usize),
 ) -> Result<Vec<Demo>, DatasetError> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut rng = ChaCha8Rng::seed_from_u64(mix(seed, index, 2));
+    let noise = mix(seed, index, 4);
     (0..count)
-        .map(|_| {
+        .map(|k| {
             let rules = draw_rules(&mut rng);
             let set = RuleSet::new(&rules).map_err(|e| DatasetError::Object {
                 object: index,
                 what: e.to_string(),
             })?;
-            let samples = demonstrate(path, &set, robot)?;
+            let recorder = recording.recorder(robot.rate_hz, mix(noise, k, 5));
+            let samples = demonstrate_recorded(path, &set, robot, recorder)?;
             Ok(Demo {
                 features: features(&samples, Pace::of(&robot)),
                 rules,

@@ -11,6 +11,7 @@
 //! geometry itself, so that even one part makes a data set to fine-tune on.
 
 use super::{demos, demos_on, mix, objects_for, write, DatasetError, Draw, Object};
+use crate::recording::Recording;
 use knack_core::{ControlParams, Fnv64};
 use knack_formats::text::read_regular;
 use knack_formats::{read_mesh, read_path_csv, FileError, Mesh};
@@ -53,6 +54,8 @@ pub struct PartsSpec<'a> {
     pub demos_per_object: usize,
     /// The robot the demonstrations are simulated on.
     pub robot: ControlParams,
+    /// How each demonstration is recorded.
+    pub recording: Recording,
 }
 
 /// Where one part's files are, before they are read.
@@ -336,15 +339,18 @@ impl Draw for PartsSpec<'_> {
         self.robot
     }
 
+    fn recording(&self) -> Recording {
+        self.recording
+    }
+
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
         let part = &self.parts.parts[self.part_index(index)];
         let cloud = cloud.cloud(&part.mesh, mix(self.seed, index, 1));
         let made = demos(
             &part.path,
-            self.robot,
+            (self.robot, self.recording),
             self.demos_on(index),
-            mix(self.seed, index, 2),
-            index,
+            (self.seed, index),
         );
         let demos = made.map_err(|e| {
             let what = match e {

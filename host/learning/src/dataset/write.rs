@@ -231,6 +231,7 @@ pub(crate) fn write_dataset(
         "generator_version": GENERATOR_VERSION,
         "knack_version": env!("CARGO_PKG_VERSION"),
         "robot": robot_entry(&draw.robot()),
+        "recording": draw.recording(),
         "segmentation": format!("{:?}", Segmenter::default()),
         "sample_spacing_m": SAMPLE_SPACING,
         "features": FEATURE_NAMES,
