@@ -123,6 +123,18 @@ pub enum RuleError {
         /// [`MAX_RULES`].
         max: usize,
     },
+    /// A second rule of one kind on one class: stacked, rules would pass their kind's range
+    /// (two 0.6 rad tilts lean the tool 1.2 rad).
+    Duplicate {
+        /// Position of the second rule in the list.
+        index: usize,
+        /// Position of the first.
+        first: usize,
+        /// Their kind.
+        kind: RuleKind,
+        /// Their target.
+        target: Target,
+    },
 }
 
 impl core::fmt::Display for RuleError {
@@ -143,6 +155,17 @@ impl core::fmt::Display for RuleError {
                 kind.name()
             ),
             RuleError::TooMany { max } => write!(f, "more than {max} rules"),
+            RuleError::Duplicate {
+                index,
+                first,
+                kind,
+                target,
+            } => write!(
+                f,
+                "rule {index} ({}): rule {first} already acts on {}; one rule per kind and target",
+                kind.name(),
+                target.name()
+            ),
         }
     }
 }
@@ -222,8 +245,9 @@ impl Effect {
         tilt_half: (1.0, 0.0),
     };
 
-    /// Adds rule `index`. Target overrides compose in sequence (tilts add); effort overrides
-    /// never compound: the largest deviation from 1 wins.
+    /// Adds rule `index`. Target overrides compose in sequence (a straight's tilt and a
+    /// corner's never meet: one class is in force at a time); effort overrides never compound:
+    /// the largest deviation from 1 wins.
     fn add(mut self, rules: &[Rule], index: usize, rule: &Rule) -> Self {
         match rule.kind {
             RuleKind::VelocityScale => {
@@ -277,11 +301,25 @@ impl RuleSet {
         }
     }
 
-    /// Validates every rule; the whole set is refused if any rule is invalid.
+    /// Validates every rule; the whole set is refused if any rule is invalid, or if two act
+    /// with one kind on one class (inactive rules, target `none`, may repeat). So a class's
+    /// effect never passes a kind's range: its tilt is within ±0.6 rad, its factor within
+    /// 0.1..=3.
     pub fn new(rules: &[Rule]) -> Result<Self, RuleError> {
         let mut set = Self::empty();
         for (index, rule) in rules.iter().enumerate() {
             rule.validate(index)?;
+            let same = |r: &Rule| r.kind == rule.kind && r.target == rule.target;
+            if let Some(first) = set.rules.iter().position(same) {
+                if rule.target != Target::None {
+                    return Err(RuleError::Duplicate {
+                        index,
+                        first,
+                        kind: rule.kind,
+                        target: rule.target,
+                    });
+                }
+            }
             set.rules
                 .push(*rule)
                 .map_err(|_| RuleError::TooMany { max: MAX_RULES })?;

@@ -152,24 +152,90 @@ fn inactive_rules_change_nothing() {
 }
 
 #[test]
-fn velocity_rules_do_not_compound_and_tilts_add() {
+fn each_class_gets_its_own_rules() {
     let r = rules(&[
         (RuleKind::VelocityScale, Target::Straight, 1.5),
-        (RuleKind::VelocityScale, Target::Straight, 0.4),
+        (RuleKind::VelocityScale, Target::Corner, 0.4),
         (RuleKind::OrientationOffset, Target::Straight, 0.1),
-        (RuleKind::OrientationOffset, Target::Straight, 0.2),
+        (RuleKind::OrientationOffset, Target::Corner, -0.2),
     ]);
     let e = r.effect(Some(SegmentClass::Straight));
-    assert_eq!(e.effort_scale, 0.4, "largest deviation from 1 wins");
-    assert!((e.tilt - 0.3).abs() < 1e-6);
-    assert!(
-        !e.acted.contains(0) && e.acted.contains(1) && e.acted.contains(2) && e.acted.contains(3)
-    );
-    assert_eq!(
-        r.effect(Some(SegmentClass::Corner)).acted,
-        RuleMask::default()
-    );
+    assert_eq!(e.effort_scale, 1.5);
+    assert!((e.tilt - 0.1).abs() < 1e-6);
+    assert!(e.acted.contains(0) && e.acted.contains(2) && !e.acted.contains(1));
+    let c = r.effect(Some(SegmentClass::Corner));
+    assert_eq!((c.effort_scale, c.tilt), (0.4, -0.2));
+    assert!(c.acted.contains(1) && c.acted.contains(3) && !c.acted.contains(0));
     assert_eq!(r.effect(None).effort_scale, 1.0);
+    assert_eq!(r.effect(None).acted, RuleMask::default());
+}
+
+/// Invariant: no rule set reaches past a kind's range on any class. Every list of up to 8
+/// rules drawn at random (kinds, targets, values across and beyond the ranges) is either
+/// refused, or its effect on each class lies within the ranges; a second active rule of one
+/// kind on one class is always refused, naming both.
+#[test]
+fn no_rule_set_passes_a_kinds_range() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let kinds = [RuleKind::VelocityScale, RuleKind::OrientationOffset];
+    let targets = [Target::Straight, Target::Corner, Target::None];
+    for _ in 0..20_000 {
+        let n = 1 + (next() % 8) as usize;
+        let list: Vec<Rule> = (0..n)
+            .map(|_| {
+                let kind = kinds[(next() % 2) as usize];
+                let (lo, hi) = kind.range();
+                let u = (next() >> 40) as f32 / (1u64 << 24) as f32;
+                Rule {
+                    kind,
+                    target: targets[(next() % 3) as usize],
+                    value: lo - 0.1 + (hi - lo + 0.2) * u,
+                }
+            })
+            .collect();
+        let active = |i: usize| list[i].target != Target::None;
+        let duplicate = (0..n).any(|j| {
+            (0..j).any(|i| {
+                active(j) && list[i].kind == list[j].kind && list[i].target == list[j].target
+            })
+        });
+        match RuleSet::new(&list) {
+            Ok(set) => {
+                assert!(!duplicate, "{list:?} accepted");
+                for class in [SegmentClass::Straight, SegmentClass::Corner] {
+                    let e = set.effect(Some(class));
+                    assert!((0.1..=3.0).contains(&e.effort_scale), "{list:?}: {e:?}");
+                    assert!(e.tilt.abs() <= 0.6, "{list:?}: {e:?}");
+                }
+            }
+            Err(RuleError::Duplicate { index, first, .. }) => {
+                assert!(first < index && list[first].kind == list[index].kind);
+            }
+            Err(_) => {}
+        }
+    }
+    let stacked = RuleSet::new(&[
+        Rule {
+            kind: RuleKind::OrientationOffset,
+            target: Target::Straight,
+            value: 0.6,
+        },
+        Rule {
+            kind: RuleKind::OrientationOffset,
+            target: Target::Straight,
+            value: 0.6,
+        },
+    ]);
+    assert_eq!(
+        stacked.unwrap_err().to_string(),
+        "rule 1 (orientation_offset): rule 0 already acts on straight; one rule per kind and target"
+    );
 }
 
 #[test]

@@ -63,6 +63,17 @@ fn bad_rule_messages_are_rejected_with_their_reason() {
             ..
         }))
     ));
+    // The same kind twice on one class (stacked tilts lean past ±0.6 rad) is refused.
+    let mut m = good;
+    m.rules[1] = m.rules[0];
+    assert!(matches!(
+        m.rule_set(),
+        Err(WireError::Rule(knack_core::RuleError::Duplicate {
+            index: 1,
+            first: 0,
+            ..
+        }))
+    ));
     let mut m = good;
     m.rules[1].kind = 9;
     assert_eq!(

@@ -20,6 +20,7 @@ fn main() -> anyhow::Result<()> {
         count,
         seed: 7,
         demos_per_object: 10,
+        recording: Default::default(),
         robot: knack_core::ControlParams::default(),
     };
     let started = Instant::now();

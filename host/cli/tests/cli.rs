@@ -96,6 +96,8 @@ fn bad_input_is_named_and_nothing_is_written() {
         (path.clone(), write(dir.path(), "r1.json", r#"{"rules":[{"kind":"velocity_scale","target":"straight","value":4}]}"#), "rule 0 (velocity_scale): value 4 is outside 0.1..=3"),
         (path.clone(), write(dir.path(), "r2.json", r#"{"rules":[{"kind":"tilt","target":"straight","value":0.1}]}"#), "r2.json:1: column"),
         (path.clone(), write(dir.path(), "r3.json", r#"{"rules":[{"kind":"orientation_offset","target":"corner","value":0.1}"#), "r3.json:1: column"),
+        (path.clone(), write(dir.path(), "r4.json", r#"{"rules":[{"kind":"orientation_offset","target":"straight","value":0.6},{"kind":"orientation_offset","target":"straight","value":0.6}]}"#), "rule 1 (orientation_offset): rule 0 already acts on straight"),
+        (path.clone(), write(dir.path(), "r5.json", r#"{"rules":[{"kind":"velocity_scale","target":"straight","value":2,"valeu":0.5}]}"#), "unknown field `valeu`"),
         (write(dir.path(), "p1.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,0,straight\n0.1,0,nan,1,0,0,0,0,straight\n"), rules.clone(), "p1.csv:3: column 3 (z): nan is not finite"),
         (write(dir.path(), "p2.csv", "x,y,z,qw,qx,qy,qz,stroke,segment\n0,0,0,1,0,0,0,0,straight\n0.1,0,0,1,0,0,0,0,bend\n"), rules.clone(), "p2.csv:3: column 9 (segment): expected straight or corner"),
         (write(dir.path(), "p3.csv", "x,y,z,qw,qx,qy,qz\n0,0,0,1,0,0,0\n"), rules.clone(), "p3.csv:1: header must be"),

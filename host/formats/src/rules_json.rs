@@ -3,7 +3,7 @@
 
 use crate::json::read_json;
 use crate::FileError;
-use knack_core::{Rule, RuleSet};
+use knack_core::{Rule, RuleKind, RuleSet, Target};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -14,18 +14,32 @@ pub struct RulesFile {
     rules: Vec<RuleEntry>,
 }
 
+/// One rule as written: its three fields and, from inference, a confidence; nothing else (a
+/// misspelt key is refused rather than ignored).
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct RuleEntry {
-    #[serde(flatten)]
-    rule: Rule,
+    kind: RuleKind,
+    target: Target,
+    value: f32,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     confidence: Option<f32>,
+}
+
+impl RuleEntry {
+    fn rule(&self) -> Rule {
+        Rule {
+            kind: self.kind,
+            target: self.target,
+            value: self.value,
+        }
+    }
 }
 
 /// Reads and validates a rules file; an invalid rule is named by its position and kind.
 pub fn read_rules_json(file: &Path) -> Result<RuleSet, FileError> {
     let parsed: RulesFile = read_json(file)?;
-    let rules: Vec<Rule> = parsed.rules.into_iter().map(|r| r.rule).collect();
+    let rules: Vec<Rule> = parsed.rules.iter().map(RuleEntry::rule).collect();
     RuleSet::new(&rules).map_err(|e| FileError::unusable(file, e.to_string()))
 }
 
@@ -41,7 +55,9 @@ impl RulesFile {
             .iter()
             .enumerate()
             .map(|(i, r)| RuleEntry {
-                rule: *r,
+                kind: r.kind,
+                target: r.target,
+                value: r.value,
                 confidence: confidence.and_then(|c| c.get(i).copied()),
             })
             .collect();
