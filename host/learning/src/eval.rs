@@ -62,9 +62,11 @@ pub fn evaluate(
         })
         .collect();
     Ok(Evaluation {
-        metrics: network
-            .with_injected(&injected)
-            .with_calibration(&data.classes, &classes, &confidence),
+        metrics: network.with_injected(&injected).with_calibration(
+            &data.classes,
+            &classes,
+            &confidence,
+        ),
         predictions,
     })
 }

@@ -19,8 +19,7 @@
 
 use crate::features::{
     features, pace_warning, resample, straight_pace, straight_steady_state, Pace, FEATURES,
-    FEATURE_NAMES,
-    SAMPLE_SPACING,
+    FEATURE_NAMES, SAMPLE_SPACING,
 };
 use crate::labels::target_of;
 use knack_core::{Rule, RuleKind, Target};
@@ -509,11 +508,20 @@ mod tests {
             assert!(seen.unusual(&steps(n, pace)).is_empty(), "{n} {pace}");
         }
         let short = seen.unusual(&steps(40, 1.0));
-        assert!(short.len() == 1 && short[0].contains("40 samples long"), "{short:?}");
+        assert!(
+            short.len() == 1 && short[0].contains("40 samples long"),
+            "{short:?}"
+        );
         let long = seen.unusual(&steps(2_000, 1.0));
-        assert!(long.len() == 1 && long[0].contains("100 to 800"), "{long:?}");
+        assert!(
+            long.len() == 1 && long[0].contains("100 to 800"),
+            "{long:?}"
+        );
         let fast = seen.unusual(&steps(300, 4.0));
-        assert!(fast.len() == 1 && fast[0].contains("4.000 times"), "{fast:?}");
+        assert!(
+            fast.len() == 1 && fast[0].contains("4.000 times"),
+            "{fast:?}"
+        );
         assert_eq!(seen.unusual(&steps(20, 0.01)).len(), 2);
     }
 }

@@ -206,7 +206,11 @@ mod tests {
                 let mut r = recording.recorder(1000, 3);
                 let kept: Vec<Sample> = ticks(10_000, 1000).filter_map(|s| r.record(s)).collect();
                 let expected = (rate * 10.0).ceil() as usize;
-                assert!(kept.len().abs_diff(expected) <= 1, "{rate} Hz: {} samples", kept.len());
+                assert!(
+                    kept.len().abs_diff(expected) <= 1,
+                    "{rate} Hz: {} samples",
+                    kept.len()
+                );
                 for (k, s) in kept.iter().enumerate() {
                     assert_eq!(s.t, k as f64 / rate);
                 }
@@ -247,11 +251,17 @@ mod tests {
             rate_hz: Some(2000.0),
             ..Recording::default()
         };
-        assert_eq!(fast.validate(1000), Err(RecordingError::Rate { robot: 1000 }));
+        assert_eq!(
+            fast.validate(1000),
+            Err(RecordingError::Rate { robot: 1000 })
+        );
         let jitter = Recording {
             time_jitter: 0.001,
             ..Recording::default()
         };
-        assert_eq!(jitter.validate(1000), Err(RecordingError::JitterWithoutRate));
+        assert_eq!(
+            jitter.validate(1000),
+            Err(RecordingError::JitterWithoutRate)
+        );
     }
 }

@@ -97,7 +97,10 @@ fn a_recording_degrades_the_features_and_keeps_the_labels() {
     run_recorded(Family::Ushape, 2, two.path(), device);
     let read = |dir: &std::path::Path, name: &str| std::fs::read(dir.join(name)).unwrap();
     for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
-        assert!(read(one.path(), name) == read(two.path(), name), "{name} differs");
+        assert!(
+            read(one.path(), name) == read(two.path(), name),
+            "{name} differs"
+        );
     }
     let array = |dir: &std::path::Path, name: &str| -> Array1<i64> {
         let mut npz = NpzReader::new(std::fs::File::open(dir.join("train.npz")).unwrap()).unwrap();

@@ -51,17 +51,37 @@ struct Device {
     #[arg(long, value_name = "HZ")]
     record_hz: Option<f64>,
     /// Standard deviation of Gaussian noise on each position axis, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.0, hide_default_value = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        hide_default_value = true
+    )]
     position_noise: f64,
     /// Standard deviation of each component of a random rotation on each orientation, radians.
-    #[arg(long, value_name = "RAD", default_value_t = 0.0, hide_default_value = true)]
+    #[arg(
+        long,
+        value_name = "RAD",
+        default_value_t = 0.0,
+        hide_default_value = true
+    )]
     orientation_noise: f64,
     /// Amplitude of a hand's tremor wobble on the position (the reference's human noise),
     /// metres.
-    #[arg(long, value_name = "M", default_value_t = 0.0, hide_default_value = true)]
+    #[arg(
+        long,
+        value_name = "M",
+        default_value_t = 0.0,
+        hide_default_value = true
+    )]
     tremor: f64,
     /// Standard deviation of the time-stamp jitter, seconds (needs --record-hz).
-    #[arg(long, value_name = "S", default_value_t = 0.0, hide_default_value = true)]
+    #[arg(
+        long,
+        value_name = "S",
+        default_value_t = 0.0,
+        hide_default_value = true
+    )]
     time_jitter: f64,
 }
 
