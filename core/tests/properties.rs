@@ -76,7 +76,17 @@ fn arb_rules() -> impl Strategy<Value = RuleSet> {
             value
         }),
     ];
-    prop::collection::vec(rule, 0..=MAX_RULES).prop_map(|r| RuleSet::new(&r).unwrap())
+    // At most one active rule per kind and target (a second is refused, tests/rules.rs).
+    prop::collection::vec(rule, 0..=MAX_RULES).prop_map(|mut r| {
+        let mut seen = Vec::new();
+        r.retain(|x| {
+            let key = (x.kind, x.target);
+            let keep = x.target == Target::None || !seen.contains(&key);
+            seen.push(key);
+            keep
+        });
+        RuleSet::new(&r).unwrap()
+    })
 }
 
 fn arb_params() -> impl Strategy<Value = ControlParams> {
