@@ -154,7 +154,7 @@ impl Controller {
             .cursor
             .lookahead(path, &p, &self.origin, self.params.lookahead);
         let effect = rules.effect(look.segment);
-        let wrench = self.wrench(&tilted(&look, &effect), effect.effort_scale);
+        let wrench = self.wrench(&tilted(&look, &effect), &effect);
         self.cursor
             .advance(path, &look, &p, self.params.arrival_tolerance);
         self.state = self.state.advance(&self.dynamics, &wrench, self.dt);
@@ -185,7 +185,8 @@ impl Controller {
     /// PD force (world frame) and torque (tool frame) toward `target`, scaled by the effort
     /// rule. The torque acts on the rotation vector of q⁻¹ q_target, the orientation error seen
     /// from the tool: the world-frame error rotvec(q_target q⁻¹) expressed in the tool frame.
-    fn wrench(&self, target: &Pose, scale: f32) -> Wrench {
+    fn wrench(&self, target: &Pose, effect: &Effect) -> Wrench {
+        let scale = effect.effort_scale;
         let p = &self.params;
         let s = &self.state;
         let error = s.orientation.quaternion().conjugate() * target.orientation.quaternion();
@@ -197,19 +198,19 @@ impl Controller {
         let turn = rotation_vector(&error) * p.kp_angular;
         Wrench {
             force: drive * scale - s.velocity * p.kd_linear,
-            torque: turn * scale - s.angular_velocity * self.turn_damping(scale),
+            torque: turn * scale - s.angular_velocity * self.turn_damping(effect.damping_gain),
         }
     }
 
-    /// The angular D gain at effort `scale`. Above 1 the rotation is damped by √scale times
-    /// the robot's total (body and D gain), so a faster rule keeps the tilt's damping ratio
-    /// instead of ringing (ζ 0.45 → 0.26 at 3 on the default robot); below 1 it is the
-    /// robot's own `kd_angular` and the slower rotation is only better damped. Nothing here
-    /// sets a speed, so the steady speed is untouched.
-    fn turn_damping(&self, scale: f32) -> f32 {
+    /// The angular D gain for an effect's `damping_gain` g = √max(scale, 1). Above effort 1
+    /// the rotation is damped by g times the robot's total (body and D gain), so a faster
+    /// rule keeps the tilt's damping ratio instead of ringing (ζ 0.45 → 0.26 at 3 on the
+    /// default robot); below 1 it is the robot's own `kd_angular` and the slower rotation is
+    /// only better damped. Nothing here sets a speed, so the steady speed is untouched.
+    fn turn_damping(&self, gain: f32) -> f32 {
         let p = &self.params;
         let total = p.body.angular_damping + p.kd_angular;
-        p.kd_angular + (libm::sqrtf(scale.max(1.0)) - 1.0) * total
+        p.kd_angular + (gain - 1.0) * total
     }
 }
 

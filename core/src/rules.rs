@@ -235,6 +235,8 @@ pub struct Effect {
     pub acted: RuleMask,
     /// cos and sin of tilt / 2, worked out once per rule set.
     pub(crate) tilt_half: (f32, f32),
+    /// √max(effort_scale, 1): how much the controller raises the rotation's damping.
+    pub(crate) damping_gain: f32,
 }
 
 impl Effect {
@@ -243,6 +245,7 @@ impl Effect {
         tilt: 0.0,
         acted: RuleMask(0),
         tilt_half: (1.0, 0.0),
+        damping_gain: 1.0,
     };
 
     /// Adds rule `index`. Target overrides compose in sequence (a straight's tilt and a
@@ -269,9 +272,11 @@ impl Effect {
 }
 
 impl Effect {
-    fn with_tilt_half(mut self) -> Self {
+    /// The values a tick reads, worked out once per rule set.
+    fn precomputed(mut self) -> Self {
         let half = 0.5 * self.tilt;
         self.tilt_half = (libm::cosf(half), libm::sinf(half));
+        self.damping_gain = libm::sqrtf(self.effort_scale.max(1.0));
         self
     }
 }
@@ -335,7 +340,7 @@ impl RuleSet {
             .enumerate()
             .filter(|(_, r)| r.target.matches(class))
             .fold(Effect::NEUTRAL, |e, (i, r)| e.add(&self.rules, i, r))
-            .with_tilt_half()
+            .precomputed()
     }
 
     /// The rules, in order.
