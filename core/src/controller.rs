@@ -80,6 +80,9 @@ pub struct Controller {
     /// The body, its position relative to `origin`.
     state: BodyState,
     cursor: Cursor,
+    /// The stall watch's limit in ticks, and the slowest factor it was worked out for: it
+    /// changes only with the rule set, so it is not recomputed every tick.
+    stall: (f32, u32),
 }
 
 impl Controller {
@@ -95,6 +98,7 @@ impl Controller {
             origin: start.position,
             state: BodyState::at_rest(Vec3::zeros(), start.orientation),
             cursor: Cursor::start(&empty, &start),
+            stall: (1.0, params.stall_ticks(1.0)),
         })
     }
 
@@ -177,9 +181,17 @@ impl Controller {
             rules_acted: effect.acted,
             done: look.done,
             waypoint: self.cursor.waypoint(),
-            stalled: !look.done
-                && self.cursor.still_ticks() > self.params.stall_ticks(rules.slowest_factor()),
+            stalled: !look.done && self.cursor.still_ticks() > self.stall_limit(rules),
         }
+    }
+
+    /// Ticks without progress after which `rules` count the tool as stalled.
+    fn stall_limit(&mut self, rules: &RuleSet) -> u32 {
+        let slowest = rules.slowest_factor();
+        if slowest != self.stall.0 {
+            self.stall = (slowest, self.params.stall_ticks(slowest));
+        }
+        self.stall.1
     }
 
     /// PD force (world frame) and torque (tool frame) toward `target`, scaled by the effort

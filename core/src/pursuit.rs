@@ -33,6 +33,12 @@ pub const MAX_SEARCH: u32 = 16;
 /// Most segments the rear nearest-point descent moves in one tick.
 const REAR_STEPS: u32 = 2;
 
+/// Two candidates for the progress point whose distances from the tool differ by less than
+/// this (near the path; the squared distances are compared) are a tie, metres. The legs of a
+/// full reversal 100 m from the origin are rounded apart by up to about 8 µm; on any other
+/// path the tie moves the progress at most this far ahead of the nearest point.
+const FOLD: f32 = 5e-5;
+
 /// Progress smaller than this does not count as motion for the stall watch, metres.
 const MOTION: f32 = 1e-6;
 
@@ -336,10 +342,12 @@ impl Cursor {
             }
         }
         let best = match self.descend_rear(path, &forward, p, origin) {
-            // On a tie the rear wins: after a full reversal the two legs coincide, and the
-            // point half a lookahead before the turn is also the lookahead point on the way
-            // back; keeping the forward one there would hold the progress for ever.
-            Some(rear) if rear.d2 <= forward.d2 => rear,
+            // On a near tie the rear wins: after a full reversal the two legs coincide, and
+            // the point half a lookahead before the turn is also the lookahead point on the
+            // way back, where the tool comes to rest; keeping the forward one there would hold
+            // the progress for ever. Rounding parts the legs by a few micrometres, so a tie
+            // is anything within `FOLD`.
+            Some(rear) if rear.d2 <= forward.d2 + FOLD * FOLD => rear,
             _ => forward,
         };
         (self.near, self.along, self.gap) = (best.segment, best.along, best.gap);

@@ -274,16 +274,17 @@ struct Run {
     done: bool,
 }
 
-/// Distance from `p` to the polyline of `path` near waypoint `at`, and the arc length (within
-/// its stroke) of the nearest point.
-fn off_path(case: &Case, at: usize, p: &Vec3) -> (f32, f64) {
+/// Distance from `p` to the polyline of stroke `stroke` of `path` near waypoint `at`, and the
+/// arc length (within that stroke) of the nearest point. Only the stroke being followed
+/// counts: the end of the one before may lie close by.
+fn off_path(case: &Case, stroke: u16, at: usize, p: &Vec3) -> (f32, f64) {
     let path = &case.path;
     let mut best = (f32::INFINITY, 0.0);
     let lo = at.saturating_sub(12);
     let hi = (at + 12).min(path.len() - 1);
     for i in lo..hi {
         let (a, b) = (path.waypoint(i).unwrap(), path.waypoint(i + 1).unwrap());
-        if a.stroke != b.stroke {
+        if a.stroke != stroke || b.stroke != stroke {
             continue;
         }
         let chord = b.position - a.position;
@@ -338,7 +339,7 @@ fn run(case: &Case, params: ControlParams, max_seconds: f32) -> Run {
         }
         if o.segment.is_some() {
             let at = o.waypoint as usize;
-            let (d, arc) = off_path(case, at, &o.pose.position);
+            let (d, arc) = off_path(case, o.stroke, at, &o.pose.position);
             let stroke = &case.strokes[o.stroke as usize];
             let near_turn = stroke
                 .bends
@@ -523,6 +524,35 @@ fn every_turn_angle_up_to_a_full_reversal_finishes() {
             let r = check(&case, &format!("{deg} degree turn"));
             // A slow-down at a sharp turn is physical; the run stays within twice nominal.
             assert!(r.ticks < 2 * 10_600 + 5_000, "{deg}: {} ticks", r.ticks);
+        }
+    });
+}
+
+/// A full reversal's legs coincide, so the tool can come to rest where the lookahead point on
+/// the way back is the tool's own position. Far from the origin, rounding parts the two legs
+/// by micrometres and the forward search may win the tie by that much; under a slowing corner
+/// rule the tool creeps up to that rest point and, before the fix, stayed there (random case
+/// 530212 of the million-stroke run). Invariant: every such run finishes within its bound.
+#[test]
+fn full_reversals_under_a_slow_corner_rule_finish_far_out() {
+    on_a_large_stack(|| {
+        let mut d = Draw(0x5eed_0f01d);
+        for k in 0..24 {
+            let offset = Vec3::new(
+                d.range(-100.0, 100.0),
+                d.range(-100.0, 100.0),
+                d.range(-100.0, 100.0),
+            );
+            let rules = [Rule {
+                kind: RuleKind::VelocityScale,
+                target: Target::Corner,
+                value: d.range(0.1, 0.9),
+            }];
+            let case = build(&[two_legs(180.0, 0.0)], offset, &rules);
+            check(
+                &case,
+                &format!("reversal {k} at {offset:?}, rules {rules:?}"),
+            );
         }
     });
 }
