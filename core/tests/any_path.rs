@@ -13,7 +13,7 @@
 //!   surface the tool axis follows.
 //!
 //! `random_strokes_finish` draws `KNACK_ANY_PATH_CASES` (default 10,000) seeded strokes; the
-//! bench binary `any_path` runs a million.
+//! long run sets it to 1,000,000 (BENCHMARKS.md), optionally split by `KNACK_ANY_PATH_SHARD`.
 #![allow(
     clippy::unwrap_used,
     clippy::expect_used,
@@ -677,6 +677,16 @@ fn random_strokes_finish() {
         .ok()
         .and_then(|v| v.parse().ok());
     let cases = only.map_or(cases, |k| cases.max(k + 1));
+    // KNACK_ANY_PATH_SHARD=i/n runs only the cases k with k mod n = i: a long run split over
+    // processes (each pinned to a core, say) that can be paused and resumed one at a time.
+    let (shard, shards): (u64, u64) = std::env::var("KNACK_ANY_PATH_SHARD")
+        .ok()
+        .and_then(|v| {
+            let (i, n) = v.split_once('/')?;
+            Some((i.parse().ok()?, n.parse().ok()?))
+        })
+        .filter(|(i, n)| i < n)
+        .unwrap_or((0, 1));
     let started = std::time::Instant::now();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
     let tally = std::thread::scope(|s| {
@@ -687,7 +697,7 @@ fn random_strokes_finish() {
                     .spawn_scoped(s, move || {
                         let mut tally = Tally::default();
                         for case in (t..cases).step_by(threads as usize) {
-                            if only.is_none_or(|only| only == case) {
+                            if only.is_none_or(|only| only == case) && case % shards == shard {
                                 tally.add(case, &random_case(case));
                             }
                         }
@@ -702,7 +712,7 @@ fn random_strokes_finish() {
             .fold(Tally::default(), Tally::merge)
     });
     eprintln!(
-        "{cases} random strokes in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad, at most {:.0} % of its case's allowance; {} broke an invariant",
+        "{cases} random strokes (shard {shard}/{shards}) in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad, at most {:.0} % of its case's allowance; {} broke an invariant",
         started.elapsed().as_secs_f32(),
         tally.cross_track,
         tally.overshoot,
