@@ -4,7 +4,7 @@
 //! under different names share nothing, not even the node list that dead-node cleanup walks.
 
 use crate::wire::{Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Telemetry, CHUNK};
-use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::publisher::{Publisher, PublisherCreateError};
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory;
@@ -15,6 +15,10 @@ pub const PATH_CAPACITY: usize = 16_384;
 /// Chunks a full path takes: also the path service's history, so that a controller that
 /// (re)starts receives the latest whole path.
 pub const PATH_CHUNKS: usize = PATH_CAPACITY / CHUNK;
+/// Stack a thread needs to open a bus and its ports, bytes: when another node already holds
+/// a service, iceoryx2 reads that node's details through a deep serde descent (more than
+/// 256 KiB and under 512 KiB of stack in 0.10), so this is twice the most it was measured to take.
+pub const PORT_STACK: usize = 1 << 20;
 /// Telemetry samples a subscriber can fall behind before the oldest are overwritten.
 pub const TELEMETRY_BUFFER: usize = 4096;
 
@@ -22,6 +26,10 @@ pub const TELEMETRY_BUFFER: usize = 4096;
 pub enum ShmError {
     #[error("bus name {0:?}: use 1 to 40 characters of [A-Za-z0-9_-]")]
     Name(String),
+    #[error(
+        "bus {bus} is busy: another process already publishes its {topic} (one controller per bus)"
+    )]
+    Busy { bus: String, topic: &'static str },
     #[error("iceoryx2: {what}: {detail}")]
     Iceoryx { what: String, detail: String },
 }
@@ -36,46 +44,100 @@ fn iceoryx(what: impl Into<String>) -> impl FnOnce(&dyn Debug) -> ShmError {
 
 /// A node on one bus.
 pub struct Bus {
-    node: Node<ipc::Service>,
+    /// `None` only while the bus is dropped.
+    node: Option<Node<ipc::Service>>,
+    /// Boxed: an iceoryx2 `Config` is large, and a bus is opened on small thread stacks.
+    config: Box<Config>,
     name: String,
     cleaned: usize,
+}
+
+impl Drop for Bus {
+    /// Closes the node; the last node of a bus also removes the bus's node counter, the one
+    /// file iceoryx2 keeps in its shared-memory folder after every node has gone.
+    fn drop(&mut self) {
+        drop(self.node.take());
+        let mut nodes = 0usize;
+        let listed = Node::<ipc::Service>::list(&self.config, |_| {
+            nodes += 1;
+            CallbackProgression::Continue
+        });
+        if listed.is_ok() && nodes == 0 {
+            remove_node_counter(&self.name);
+        }
+    }
+}
+
+/// Where POSIX shared memory lives on Linux, iceoryx2's folder for it.
+const SHARED_MEMORY: &str = "/dev/shm";
+
+/// Removes the node counter (`<prefix><hash>_node.<version>.global_mgmt`) of bus `name`,
+/// matched exactly so that bus `a` leaves bus `a_b`'s alone.
+fn remove_node_counter(name: &str) {
+    let prefix = format!("knack_{name}_");
+    let Ok(entries) = std::fs::read_dir(SHARED_MEMORY) else {
+        return;
+    };
+    for entry in entries.filter_map(Result::ok) {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let (hash, tail) = (rest.get(..40), rest.get(40..));
+        let counter = hash.is_some_and(|h| h.bytes().all(|b| b.is_ascii_hexdigit()))
+            && tail.is_some_and(|t| t.starts_with("_node.") && t.ends_with(".global_mgmt"));
+        if counter {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
 }
 
 pub type Pub<T> = Publisher<ipc::Service, T, ()>;
 pub type Sub<T> = Subscriber<ipc::Service, T, ()>;
 
-/// What a topic keeps for late subscribers and how far a subscriber may fall behind.
+/// What a topic keeps for late subscribers, how far a subscriber may fall behind, and how
+/// many publishers it takes at once.
 struct Topic {
     name: &'static str,
     history: usize,
     buffer: usize,
+    publishers: usize,
 }
+
+/// Publishers a host-side topic takes: the host, and a replacement starting before the old
+/// one's node is cleaned up.
+const HOST_PUBLISHERS: usize = 4;
 
 const RULES: Topic = Topic {
     name: "rules",
     history: 1,
     buffer: 8,
+    publishers: HOST_PUBLISHERS,
 };
 const PATH: Topic = Topic {
     name: "path",
     history: PATH_CHUNKS,
     buffer: 2 * PATH_CHUNKS,
+    publishers: HOST_PUBLISHERS,
 };
 const TELEMETRY: Topic = Topic {
     name: "telemetry",
     history: 1,
     buffer: TELEMETRY_BUFFER,
+    publishers: 1,
 };
 const HEARTBEAT: Topic = Topic {
     name: "heartbeat",
     history: 1,
     buffer: 8,
+    publishers: HOST_PUBLISHERS,
 };
 
 const ROBOT: Topic = Topic {
     name: "robot",
     history: 1,
     buffer: 2,
+    publishers: 1,
 };
 
 impl Bus {
@@ -89,7 +151,7 @@ impl Bus {
         if !valid {
             return Err(ShmError::Name(name.into()));
         }
-        let mut config = Config::default();
+        let mut config = Box::<Config>::default();
         config.global.prefix = FileName::new(format!("knack_{name}_").as_bytes())
             .map_err(|e| iceoryx("resource prefix")(&e))?;
         let cleaned = clean_dead_nodes(&config)?;
@@ -99,7 +161,8 @@ impl Bus {
             .create::<ipc::Service>()
             .map_err(|e| iceoryx("create node")(&e))?;
         Ok(Self {
-            node,
+            node: Some(node),
+            config,
             name: name.into(),
             cleaned,
         })
@@ -124,11 +187,13 @@ impl Bus {
             .try_into()
             .map_err(|e| iceoryx(what.clone())(&e))?;
         self.node
+            .as_ref()
+            .ok_or_else(|| iceoryx(what.clone())(&"the bus is closed"))?
             .service_builder(&name)
             .publish_subscribe::<T>()
             .history_size(topic.history)
             .subscriber_max_buffer_size(topic.buffer)
-            .max_publishers(4)
+            .max_publishers(topic.publishers)
             .max_subscribers(8)
             .max_nodes(16)
             .enable_safe_overflow(true)
@@ -143,7 +208,13 @@ impl Bus {
         self.service::<T>(topic)?
             .publisher_builder()
             .create()
-            .map_err(|e| iceoryx(format!("publisher {}", topic.name))(&e))
+            .map_err(|e| match e {
+                PublisherCreateError::ExceedsMaxSupportedPublishers => ShmError::Busy {
+                    bus: self.name.clone(),
+                    topic: topic.name,
+                },
+                e => iceoryx(format!("publisher {}", topic.name))(&e),
+            })
     }
 
     fn subscriber<T: Debug + ZeroCopySend + 'static>(

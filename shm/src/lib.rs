@@ -13,7 +13,7 @@ pub mod bus;
 pub mod wire;
 
 pub use assemble::PathAssembler;
-pub use bus::{drain, refresh, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY};
+pub use bus::{drain, refresh, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY, PORT_STACK};
 pub use knack_core as core;
 pub use wire::{
     fault, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Telemetry, WireError, WireRule,

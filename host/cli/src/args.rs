@@ -68,7 +68,31 @@ pub fn read_demonstration(
         s.position *= metres;
         s.t *= seconds;
     }
+    within_reach(file, &demo)?;
     Ok((demo, knack_learning::features::Pace::of(robot)))
+}
+
+/// Refuses a demonstration, in metres and seconds, with a coordinate beyond
+/// ±[`knack_core::MAX_COORDINATE_M`] or a time beyond ±[`MAX_SECONDS`], naming the sample.
+fn within_reach(file: &Path, demo: &[knack_formats::Sample]) -> Result<(), FileError> {
+    let reach = knack_core::MAX_COORDINATE_M;
+    let far = |s: &knack_formats::Sample| s.position.iter().any(|c| c.abs() > reach);
+    if let Some(k) = demo.iter().position(far) {
+        return Err(FileError::unusable(
+            file,
+            format!("sample {}: a coordinate beyond ±{reach} m (the workspace knack accepts; see --units)", k + 1),
+        ));
+    }
+    if let Some(k) = demo.iter().position(|s| s.t.abs() > MAX_SECONDS) {
+        return Err(FileError::unusable(
+            file,
+            format!(
+                "sample {}: a time beyond ±{MAX_SECONDS:e} s (see --time-unit)",
+                k + 1
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Prints an inference's warnings, if any, on standard error as
@@ -171,6 +195,30 @@ pub fn positive(text: &str) -> Result<f64, String> {
         Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
         Ok(v) => Err(format!("{v} is not a positive, finite number")),
         Err(_) => Err(format!("{text:?} is not a number")),
+    }
+}
+
+/// The longest time a command waits for, seconds (about 31 years): a bound that keeps a time
+/// a `Duration`.
+pub const MAX_SECONDS: f64 = 1e9;
+
+/// A time in seconds, above 0 and at most [`MAX_SECONDS`] (clap value parser).
+pub fn seconds(text: &str) -> Result<f64, String> {
+    match positive(text)? {
+        v if v <= MAX_SECONDS => Ok(v),
+        v => Err(format!(
+            "{v} s is longer than the longest wait, {MAX_SECONDS:e} s"
+        )),
+    }
+}
+
+/// A delay in seconds, at least 0 and at most [`MAX_SECONDS`] (clap value parser).
+pub fn delay_seconds(text: &str) -> Result<f64, String> {
+    match non_negative(text)? {
+        v if v <= MAX_SECONDS => Ok(v),
+        v => Err(format!(
+            "{v} s is longer than the longest wait, {MAX_SECONDS:e} s"
+        )),
     }
 }
 

@@ -172,3 +172,124 @@ fn segment_tags_an_untagged_path_and_simulate_segments_by_itself() {
     );
     assert!(std::fs::read_to_string(&traj).unwrap().contains(",corner,"));
 }
+
+#[test]
+fn numbers_out_of_reach_are_refused_by_name_not_carried_through() {
+    // Invariant: a demonstration coordinate or a mesh vertex beyond ±1000 m, a demonstration
+    // time beyond 1e9 s, or a wait no Duration holds is refused with a one-line reason naming
+    // what is wrong; nothing panics and no rules come out.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/lshape.onnx");
+    let triangle = write(d, "part.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    let far_part = write(d, "far.obj", "v 0 0 0\nv 1e30 0 0\nv 0 1 0\nf 1 2 3\n");
+    let header = "t,x,y,z,qw,qx,qy,qz\n";
+    let rows = |x: &str, t: &str| {
+        format!(
+            "{header}0,0,0,0,1,0,0,0\n{t},{x},0,0,1,0,0,0\n2,0.2,0,0,1,0,0,0\n3,0.3,0,0,1,0,0,0\n"
+        )
+    };
+    let good = write(d, "good.csv", &rows("0.1", "1"));
+    let far = write(d, "far.csv", &rows("1e30", "1"));
+    let late = write(
+        d,
+        "late.csv",
+        &format!("{header}0,0,0,0,1,0,0,0\n1,0.1,0,0,1,0,0,0\n2e12,0.2,0,0,1,0,0,0\n"),
+    );
+    let cases: [(Vec<&str>, &str); 4] = [
+        (
+            vec![
+                "infer", "--model", model, "--traj", &far, "--cad", &triangle,
+            ],
+            "far.csv: sample 2: a coordinate beyond ±1000 m",
+        ),
+        (
+            vec![
+                "infer", "--model", model, "--traj", &late, "--cad", &triangle,
+            ],
+            "late.csv: sample 3: a time beyond",
+        ),
+        (
+            vec![
+                "infer", "--model", model, "--traj", &good, "--cad", &far_part,
+            ],
+            "far.obj: vertex 2: a coordinate beyond ±1000 m",
+        ),
+        (
+            vec![
+                "host",
+                "--model",
+                model,
+                "--demo",
+                &good,
+                "--demo-cad",
+                &triangle,
+                "--path",
+                &good,
+                "--service",
+                "x",
+                "--timeout",
+                "1e300",
+            ],
+            "longer than the longest wait",
+        ),
+    ];
+    for (args, expected) in cases {
+        let run = knack(&args);
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{args:?} should fail");
+        assert!(err.contains(expected), "expected {expected:?} in {err:?}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert!(
+            run.stdout.is_empty(),
+            "no rules: {}",
+            String::from_utf8_lossy(&run.stdout)
+        );
+    }
+}
+
+#[test]
+fn a_damaged_record_is_refused_before_it_is_replayed() {
+    // Invariant: `knack replay` refuses, quickly and by field, a record no live run could have
+    // written (a tick count past a week at its rate, events out of order or past the end),
+    // and writes no --out file.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = d.join("replayed.csv");
+    let record = |ticks: &str, events: &str| {
+        format!(
+            r#"{{"format":1,"params":null,"ticks":{ticks},"digest":"0x0","events":[{events}]}}"#
+        )
+    };
+    let rules = |tick: u64| format!(r#"{{"kind":"rules","tick":{tick},"sequence":1,"rules":[]}}"#);
+    let cases = [
+        (
+            record("18446744073709551615", ""),
+            "ticks 18446744073709551615: more than 604800 s at 1000 Hz",
+        ),
+        (
+            record("100", &format!("{},{}", rules(50), rules(10))),
+            "events[1] (tick 10) is out of order after events[0] (tick 50)",
+        ),
+        (
+            record("100", &format!("{},{}", rules(10), rules(10))),
+            "events[1] (tick 10) is out of order",
+        ),
+        (
+            record("100", &rules(100)),
+            "events[0]: tick 100 is not before the record's end",
+        ),
+    ];
+    for (k, (text, expected)) in cases.iter().enumerate() {
+        let file = write(d, &format!("r{k}.json"), text);
+        let run = Command::new("timeout")
+            .args(["20", env!("CARGO_BIN_EXE_knack"), "replay", &file, "--out"])
+            .arg(&out)
+            .output()
+            .expect("knack runs");
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(!run.status.success(), "{text} should fail");
+        assert!(err.contains(expected), "expected {expected:?} in {err:?}");
+        assert!(!out.exists(), "nothing written for {expected}");
+    }
+}

@@ -484,3 +484,127 @@ fn the_host_refuses_a_controller_that_runs_another_robot() {
         "{report}"
     );
 }
+
+#[test]
+fn a_host_without_a_controller_says_so_naming_the_bus_and_writes_nothing() {
+    // Invariant: with no controller on its bus, the host says so on stderr within a few
+    // seconds, naming the bus; at its timeout it fails naming the bus, and --out is not made.
+    let s = Setup::new();
+    let bus = bus_name("alone");
+    let out_file = s.file("alone.csv");
+    let started = Instant::now();
+    let out = Command::new(KNACK)
+        .args(["host", "--model", &model(), "--demo", &s.file("demo.csv")])
+        .args(["--demo-cad", &s.file("l/part.obj")])
+        .args(["--path", &s.file("l/path.csv"), "--service", &bus])
+        .args(["--timeout", "5", "--out", &out_file])
+        .output()
+        .expect("run knack host");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{text}");
+    assert!(
+        text.contains(&format!("no controller on bus {bus} yet")),
+        "a notice within a few seconds: {text}"
+    );
+    assert!(
+        text.contains(&format!("no controller answered on bus {bus} within 5 s")),
+        "{text}"
+    );
+    assert!(started.elapsed() < Duration::from_secs(30), "{text}");
+    assert!(!Path::new(&out_file).exists(), "no file without a run");
+}
+
+#[test]
+fn a_cleanly_closed_bus_leaves_nothing_in_dev_shm() {
+    // Invariant: after a controller that ran and stopped on its own, no shared-memory file
+    // whose name mentions the bus stays in /dev/shm.
+    let bus = bus_name("clean");
+    let out = controller(&bus, &["--ticks", "300"]).wait();
+    assert!(out.status.success());
+    let left: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
+        .expect("/dev/shm")
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| p.display().to_string().contains(&bus))
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+/// Pids of the processes whose command line holds `needle`.
+fn processes_with(needle: &str) -> Vec<u32> {
+    std::fs::read_dir("/proc")
+        .expect("/proc")
+        .filter_map(Result::ok)
+        .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+        .filter(|pid| {
+            std::fs::read(format!("/proc/{pid}/cmdline")).is_ok_and(|c| {
+                String::from_utf8_lossy(&c)
+                    .replace('\0', " ")
+                    .contains(needle)
+            })
+        })
+        .collect()
+}
+
+#[test]
+fn sigterm_to_knack_demo_ends_its_controller() {
+    // Invariant: once `knack demo` has started its controller, a SIGTERM to the demo ends the
+    // controller too; the demo exits with an error saying it was interrupted.
+    let dir = tempfile::tempdir().expect("temp dir");
+    let demo = Command::new(KNACK)
+        .args(["demo", "--out"])
+        .arg(dir.path())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn knack demo");
+    let service = format!("--service demo-{}", demo.id());
+    let started = Instant::now();
+    while processes_with(&service).is_empty() {
+        assert!(
+            started.elapsed() < PATIENCE,
+            "the demo's controller never started"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let pid = nix::unistd::Pid::from_raw(demo.id() as i32);
+    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("SIGTERM");
+    let out = demo.wait_with_output().expect("wait for the demo");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && text.contains("interrupted"),
+        "{text}"
+    );
+    let started = Instant::now();
+    while !processes_with(&service).is_empty() && started.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(
+        processes_with(&service).is_empty(),
+        "the controller outlived the demo"
+    );
+}
+
+#[test]
+fn a_second_controller_on_a_busy_bus_refuses_to_start() {
+    // Invariant: one controller per bus. A second one fails at start, naming the bus, and the
+    // first runs on untouched.
+    let bus = bus_name("busy");
+    let mut first = controller(&bus, &[]);
+    let mut watch = Watch::new(&bus);
+    let idle = watch.until("the first controller idling", |t| t.loop_tick > 10);
+    let out = Command::new(KNACK)
+        .args(["controller", "--service", &bus, "--ticks", "100"])
+        .output()
+        .expect("run a second controller");
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && text.contains(&format!("bus {bus} is busy")),
+        "{text}"
+    );
+    watch.until("the first controller running on", |t| {
+        t.loop_tick > idle.loop_tick + 100
+    });
+    first.stop();
+}

@@ -25,7 +25,7 @@ fn rotation(a: f64, b: f64, c: f64) -> Matrix3<f64> {
 }
 
 /// Largest coordinate accepted, metres (the controller's own bound).
-const MAX_COORDINATE_M: f64 = 1000.0;
+const MAX_COORDINATE_M: f64 = knack_core::MAX_COORDINATE_M as f64;
 
 /// Reads a MaskPlanner trajectory as planned waypoints (metres, unsegmented). A first line
 /// `X;Y;Z;A;B;C;strokeId`, as PaintNet's own writer puts there, is skipped.

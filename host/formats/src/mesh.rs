@@ -53,6 +53,17 @@ impl Mesh {
         {
             return Err(bad(format!("vertex {} is not finite", v + 1)));
         }
+        let reach = f64::from(knack_core::MAX_COORDINATE_M);
+        if let Some(v) = self
+            .vertices
+            .iter()
+            .position(|v| v.iter().any(|c| c.abs() > reach))
+        {
+            return Err(bad(format!(
+                "vertex {}: a coordinate beyond ±{reach} m (meshes are read in metres)",
+                v + 1
+            )));
+        }
         let n = self.vertices.len() as u32;
         if let Some(t) = self
             .triangles

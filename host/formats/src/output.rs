@@ -142,7 +142,14 @@ impl Staged {
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
                 let tmp = target.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-                let file = File::create(&tmp).map_err(|e| FileError::io(target, e))?;
+                // A leftover of a killed run with this pid goes first; the new file is made
+                // afresh, never opened through a link planted under its name.
+                let _ = std::fs::remove_file(&tmp);
+                let file = std::fs::OpenOptions::new()
+                    .write(true)
+                    .create_new(true)
+                    .open(&tmp)
+                    .map_err(|e| FileError::io(target, e))?;
                 Sink::File {
                     tmp,
                     writer: Some(BufWriter::with_capacity(BUFFER, file)),

@@ -109,7 +109,6 @@ impl HostWatch {
 /// The controller loop on its bus, between ticks.
 pub struct ControllerLoop {
     settings: Settings,
-    bus: Bus,
     ports: Ports,
     running: Running,
     paths: PathAssembler<PATH_CAPACITY>,
@@ -125,6 +124,8 @@ pub struct ControllerLoop {
     stalled_at: Option<u64>,
     /// The robot's fingerprint, which every telemetry sample carries.
     robot: u64,
+    /// Last, so that it is dropped after its ports: the last node of a bus cleans up.
+    bus: Bus,
 }
 
 impl ControllerLoop {
@@ -343,8 +344,8 @@ pub fn run(
     })
 }
 
-/// Stack of the publisher thread, bytes.
-const PUBLISHER_STACK: usize = 256 * 1024;
+/// Stack of the publisher thread, bytes: what opening the bus takes.
+const PUBLISHER_STACK: usize = knack_shm::PORT_STACK;
 
 /// Pause of the publisher between two looks at the queue.
 const PUBLISH_POLL: Duration = Duration::from_micros(100);

@@ -44,6 +44,8 @@ pub struct Fed {
 
 const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
 const POLL: Duration = Duration::from_millis(1);
+/// How long the host waits for a controller before it says that none has answered yet.
+pub const NO_CONTROLLER_NOTICE: Duration = Duration::from_secs(3);
 /// Silence after which the host gives up on a controller it had heard.
 pub const CONTROLLER_SILENCE: Duration = Duration::from_secs(2);
 
@@ -57,7 +59,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     let path = host_path(&feed.path)?;
     let begun = Instant::now();
     let robot = bus.robot_subscriber()?;
-    if !same_robot(&robot, &feed.robot, feed.timeout, stop)? {
+    if !same_robot(&robot, &feed.robot, feed.timeout, stop, &feed.service)? {
         return Ok(Fed::default());
     }
     let fingerprint = feed.robot.fingerprint();
@@ -120,7 +122,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         if other_robot {
             // A controller restarted with another robot: name the difference (its robot
             // message follows its first telemetry).
-            same_robot(&robot, &feed.robot, CONTROLLER_SILENCE, stop)?;
+            same_robot(&robot, &feed.robot, CONTROLLER_SILENCE, stop, &feed.service)?;
             return Err(LiveError::OtherRobot {
                 field: "fingerprint",
                 ours: format!("{fingerprint:#018x}"),
@@ -139,16 +141,20 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     Ok(fed)
 }
 
-/// Waits up to `wait` for the controller's robot and compares it with `ours`: `Ok(true)`
-/// when it is the same robot, `Ok(false)` when `stop` came first, an error naming the first
-/// differing field when it is another robot (or when no controller answered).
+/// Waits up to `wait` for the controller's robot on bus `bus` and compares it with `ours`:
+/// `Ok(true)` when it is the same robot, `Ok(false)` when `stop` came first, an error naming
+/// the first differing field when it is another robot (or the bus, when no controller
+/// answered). A controller still missing after [`NO_CONTROLLER_NOTICE`] is said on stderr.
 fn same_robot(
     port: &Sub<RobotMessage>,
     ours: &ControlParams,
     wait: Duration,
     stop: &AtomicBool,
+    bus: &str,
 ) -> Result<bool, LiveError> {
-    let deadline = Instant::now() + wait;
+    let begun = Instant::now();
+    let deadline = begun + wait;
+    let mut noticed = false;
     loop {
         let mut theirs = None;
         drain(port, |m| theirs = Some(m.robot()))?;
@@ -175,7 +181,17 @@ fn same_robot(
             return Ok(false);
         }
         if Instant::now() >= deadline {
-            return Err(LiveError::NoController(wait));
+            return Err(LiveError::NoController {
+                bus: bus.into(),
+                waited: wait,
+            });
+        }
+        if !noticed && begun.elapsed() >= NO_CONTROLLER_NOTICE && wait > NO_CONTROLLER_NOTICE {
+            noticed = true;
+            eprintln!(
+                "host: no controller on bus {bus} yet; waiting up to {:.0} s in all (start one with `knack controller --service {bus}`)",
+                wait.as_secs_f64()
+            );
         }
         std::thread::sleep(POLL);
     }

@@ -58,8 +58,11 @@ pub enum LiveError {
     },
     #[error("the controller's robot message was rejected: {0}")]
     Robot(knack_shm::WireError),
-    #[error("no controller answered on the bus within {0:?}")]
-    NoController(std::time::Duration),
+    #[error("no controller answered on bus {bus} within {:.0} s", waited.as_secs_f64())]
+    NoController {
+        bus: String,
+        waited: std::time::Duration,
+    },
 }
 
 impl From<knack_core::ParamError> for LiveError {

@@ -23,6 +23,8 @@ use std::path::Path;
 pub const FORMAT: u32 = 1;
 /// Rule sets and paths a record holds.
 pub const EVENTS: usize = 1024;
+/// Longest run a record may claim, seconds at its robot's rate: a week.
+pub const MAX_RECORD_SECONDS: u64 = 7 * 24 * 3600;
 /// Path chunks a record holds: four paths of full capacity.
 pub const CHUNKS: usize = 4 * (PATH_CAPACITY / knack_shm::CHUNK);
 
@@ -256,6 +258,10 @@ impl RecordFile {
                 what: format!("format {}, expected {FORMAT}", r.format),
             });
         }
+        r.check().map_err(|what| ReplayError::Format {
+            file: file.to_path_buf(),
+            what,
+        })?;
         if let (Some(params), Some(recorded)) = (&r.params, &r.robot_fingerprint) {
             let computed = format!("{:016x}", params.fingerprint());
             if *recorded != computed {
@@ -268,6 +274,45 @@ impl RecordFile {
             }
         }
         Ok(r)
+    }
+
+    /// What a live run could not have written: more ticks than [`MAX_RECORD_SECONDS`] at the
+    /// robot's rate (a replay of them would not end), more events than [`EVENTS`], an event
+    /// at or past the end, events out of tick order, or two of one kind at one tick (the loop
+    /// applies rules before a path).
+    fn check(&self) -> Result<(), String> {
+        let most = u64::from(self.params().rate_hz) * MAX_RECORD_SECONDS;
+        if self.ticks > most {
+            return Err(format!(
+                "ticks {}: more than {MAX_RECORD_SECONDS} s at {} Hz ({most})",
+                self.ticks,
+                self.params().rate_hz
+            ));
+        }
+        if self.events.len() > EVENTS {
+            return Err(format!("events: {} of at most {EVENTS}", self.events.len()));
+        }
+        let order = |e: &Applied| (e.tick(), matches!(e, Applied::Path(_)));
+        for (k, e) in self.events.iter().enumerate() {
+            if e.tick() >= self.ticks {
+                return Err(format!(
+                    "events[{k}]: tick {} is not before the record's end, tick {}",
+                    e.tick(),
+                    self.ticks
+                ));
+            }
+            if let Some(before) = k.checked_sub(1).and_then(|b| self.events.get(b)) {
+                if order(e) <= order(before) {
+                    return Err(format!(
+                        "events[{k}] (tick {}) is out of order after events[{}] (tick {}): events go in tick order, rules before a path, one of each per tick",
+                        e.tick(),
+                        k - 1,
+                        before.tick()
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The recorded robot's parameters (the defaults for a record that carries none).

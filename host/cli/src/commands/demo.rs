@@ -20,7 +20,7 @@ use knack_live::record::RecordFile;
 use knack_live::simulate::simulate_all;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::Ordering;
 use std::time::Duration;
 
 /// The expert's rules the demonstration is made with.
@@ -108,6 +108,9 @@ pub fn run(args: Args) -> Result<()> {
 
     let service = format!("demo-{}", std::process::id());
     let record_file = out.join("record.json");
+    // From here on SIGINT and SIGTERM end the live run, then the controller, then the demo:
+    // no child outlives it.
+    let interrupted = crate::stop_on_signals()?;
     let mut controller = Command::new(super::controller::binary()?);
     if let Some(robot) = &args.robot.robot {
         controller.arg("--robot").arg(robot);
@@ -134,8 +137,12 @@ pub fn run(args: Args) -> Result<()> {
         until_done: true,
         timeout: Duration::from_secs_f64(seconds * 3.0 + 30.0),
     };
-    let fed = host::run(&feed, &AtomicBool::new(false));
+    let fed = host::run(&feed, &interrupted);
     let report = stop(controller)?;
+    ensure!(
+        !interrupted.load(Ordering::Relaxed),
+        "interrupted: the live run and its controller were stopped"
+    );
     let fed = fed?;
     ensure!(
         fed.done,

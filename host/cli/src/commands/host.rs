@@ -1,6 +1,6 @@
 //! `knack host`: the host process of the live system.
 
-use crate::args::{non_negative, positive, DemonstrationArgs, ModelArg, RobotArg, UnitsArg};
+use crate::args::{delay_seconds, seconds, DemonstrationArgs, ModelArg, RobotArg, UnitsArg};
 use anyhow::Result;
 use knack_core::RuleSet;
 use knack_formats::{output, read_rules_json, rules_to_json, Destination};
@@ -30,7 +30,7 @@ pub struct Args {
     #[arg(long, value_name = "NAME")]
     service: String,
     /// Publish `--rules` this many seconds after the path [default: no update].
-    #[arg(long, requires = "rules", value_name = "S", value_parser = non_negative)]
+    #[arg(long, requires = "rules", value_name = "S", value_parser = delay_seconds)]
     update_after: Option<f64>,
     /// Rules JSON published at `--update-after`.
     #[arg(long, requires = "update_after", value_name = "RULES.json")]
@@ -39,7 +39,7 @@ pub struct Args {
     #[arg(long, value_name = "LIVE.csv")]
     out: Option<PathBuf>,
     /// Give up after this long, seconds.
-    #[arg(long, default_value_t = 600.0, value_name = "S", value_parser = positive)]
+    #[arg(long, default_value_t = 600.0, value_name = "S", value_parser = seconds)]
     timeout: f64,
 }
 
