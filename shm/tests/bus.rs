@@ -68,3 +68,31 @@ fn the_last_node_of_a_bus_leaves_nothing_behind() {
     drop(a);
     assert_eq!(shm_files(&name), Vec::<String>::new());
 }
+
+#[test]
+fn only_the_owner_can_open_a_bus() {
+    // Invariant: every shared-memory file of an open bus, and every file iceoryx2 keeps for it
+    // in /tmp/iceoryx2, gives nobody but its owner any access; the one exception is
+    // iceoryx2's node counter (docs/wire.md, "Who can use a bus").
+    use std::os::unix::fs::PermissionsExt;
+    let name = bus_name("owner");
+    let bus = Bus::open(&name).unwrap();
+    let _publisher = bus.telemetry_publisher().unwrap();
+    let _subscriber = bus.rules_subscriber().unwrap();
+    let mut files: Vec<std::path::PathBuf> = Vec::new();
+    for folder in ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"] {
+        if let Ok(entries) = std::fs::read_dir(folder) {
+            files.extend(
+                entries
+                    .filter_map(Result::ok)
+                    .map(|e| e.path())
+                    .filter(|p| p.to_string_lossy().contains(&format!("knack_{name}_"))),
+            );
+        }
+    }
+    assert!(files.len() >= 4, "the bus's files: {files:?}");
+    for file in files.iter().filter(|f| !f.to_string_lossy().ends_with(".global_mgmt")) {
+        let mode = std::fs::metadata(file).unwrap().permissions().mode();
+        assert_eq!(mode & 0o077, 0, "{} is {:o}", file.display(), mode & 0o777);
+    }
+}
