@@ -91,7 +91,10 @@ fn only_the_owner_can_open_a_bus() {
         }
     }
     assert!(files.len() >= 4, "the bus's files: {files:?}");
-    for file in files.iter().filter(|f| !f.to_string_lossy().ends_with(".global_mgmt")) {
+    for file in files
+        .iter()
+        .filter(|f| !f.to_string_lossy().ends_with(".global_mgmt"))
+    {
         let mode = std::fs::metadata(file).unwrap().permissions().mode();
         assert_eq!(mode & 0o077, 0, "{} is {:o}", file.display(), mode & 0o777);
     }

@@ -293,3 +293,74 @@ fn a_damaged_record_is_refused_before_it_is_replayed() {
         assert!(!out.exists(), "nothing written for {expected}");
     }
 }
+
+#[test]
+fn a_reader_that_goes_away_ends_a_command_quietly() {
+    // Invariant: when standard output's reader has gone (`knack … | head`), a command ends
+    // without a panic or an error message, with status 0 or 141 (SIGPIPE's).
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |f: &str| d.join(f).display().to_string();
+    let workpiece = knack(&[
+        "workpiece",
+        "--family",
+        "lshape",
+        "--seed",
+        "0",
+        "--out",
+        &p("l"),
+    ]);
+    assert!(workpiece.status.success());
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/lshape.onnx");
+    let rules = write(d, "rules.json", RULES);
+    let demo = knack(&[
+        "simulate",
+        "--path",
+        &p("l/path.csv"),
+        "--rules",
+        &rules,
+        "--out",
+        &p("demo.csv"),
+    ]);
+    assert!(demo.status.success());
+    let commands: [Vec<String>; 3] = [
+        ["simulate", "--path", &p("l/path.csv"), "--out", "-"]
+            .map(String::from)
+            .to_vec(),
+        [
+            "infer",
+            "--model",
+            model,
+            "--traj",
+            &p("demo.csv"),
+            "--cad",
+            &p("l/part.obj"),
+        ]
+        .map(String::from)
+        .to_vec(),
+        ["segment", "--path", &p("l/path.csv"), "--out", "-"]
+            .map(String::from)
+            .to_vec(),
+    ];
+    for args in commands {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_knack"))
+            .args(&args)
+            .stdout(std::process::Stdio::piped())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let code = out.status.code();
+        assert!(
+            code == Some(0) || code == Some(141),
+            "{args:?}: {:?} {err}",
+            out.status
+        );
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{args:?}: {err}"
+        );
+    }
+}

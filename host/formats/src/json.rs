@@ -32,7 +32,7 @@ fn without_position(e: &serde_json::Error) -> String {
 }
 
 /// `message` cut so that a huge offending value is not echoed whole.
-fn cut(message: &str) -> String {
+pub(crate) fn cut(message: &str) -> String {
     let limit = 2 * QUOTE_LIMIT;
     match message.char_indices().nth(limit) {
         Some((at, _)) => format!(

@@ -130,6 +130,29 @@ enum Sink {
 /// Buffered output is flushed in pieces of this size.
 const BUFFER: usize = 1 << 16;
 
+/// Removes `.NAME.tmp-PID` files beside `target` whose process is no longer alive (Linux: no
+/// `/proc/PID`): what a run killed while it wrote `target` left.
+fn sweep_dead_runs(target: &Path, name: &str) {
+    let folder = match target.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let prefix = format!(".{name}.tmp-");
+    let Ok(entries) = std::fs::read_dir(folder) else {
+        return;
+    };
+    for entry in entries.filter_map(Result::ok) {
+        let file = entry.file_name();
+        let pid = file
+            .to_str()
+            .and_then(|f| f.strip_prefix(&prefix))
+            .and_then(|pid| pid.parse::<u32>().ok());
+        if pid.is_some_and(|pid| !Path::new(&format!("/proc/{pid}")).exists()) {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 impl Staged {
     /// Starts writing to `destination`.
     pub fn create(destination: &Destination) -> Result<Self, FileError> {
@@ -142,8 +165,9 @@ impl Staged {
                     .map(|n| n.to_string_lossy().into_owned())
                     .unwrap_or_default();
                 let tmp = target.with_file_name(format!(".{name}.tmp-{}", std::process::id()));
-                // A leftover of a killed run with this pid goes first; the new file is made
+                // Leftovers of killed runs go first (this pid's too); the new file is made
                 // afresh, never opened through a link planted under its name.
+                sweep_dead_runs(target, &name);
                 let _ = std::fs::remove_file(&tmp);
                 let file = std::fs::OpenOptions::new()
                     .write(true)
@@ -265,6 +289,27 @@ pub fn write_to(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn what_a_killed_run_left_is_swept_and_a_planted_link_is_not_followed() {
+        // Invariant: a `.NAME.tmp-PID` of a dead process is gone after the next write of
+        // NAME, and a symbolic link planted under this process's temp name is replaced, not
+        // written through.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("out.csv");
+        let dead = dir.path().join(".out.csv.tmp-4000000000");
+        std::fs::write(&dead, "half").unwrap();
+        let victim = dir.path().join("victim");
+        std::fs::write(&victim, "keep").unwrap();
+        let planted = dir
+            .path()
+            .join(format!(".out.csv.tmp-{}", std::process::id()));
+        std::os::unix::fs::symlink(&victim, &planted).unwrap();
+        write_to(&file, |w| w.write_all(b"new")).unwrap();
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), "new");
+        assert_eq!(std::fs::read_to_string(&victim).unwrap(), "keep");
+        assert!(!dead.exists() && !planted.exists());
+    }
 
     #[test]
     fn files_are_replaced_whole_and_special_files_are_left_alone() {

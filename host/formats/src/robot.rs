@@ -22,7 +22,7 @@ pub fn read_robot(file: &Path) -> Result<ControlParams, FileError> {
     let text = std::str::from_utf8(&bytes)
         .map_err(|_| FileError::unusable(file, "not UTF-8 text (a robot file is TOML)"))?;
     let params: ControlParams = toml::from_str(text).map_err(|e| {
-        let what = e.message().trim_end().to_string();
+        let what = crate::json::cut(e.message().trim_end());
         match e.span() {
             Some(span) => FileError::invalid(file, line_at(text, span.start), what),
             None => FileError::unusable(file, what),
@@ -93,6 +93,15 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(stiff.contains("too stiff"), "{stiff}");
+    }
+
+    #[test]
+    fn a_huge_offending_key_is_not_echoed_whole() {
+        // Invariant: whatever the file holds, the error message stays short (the toml
+        // crate quotes an unknown key whole).
+        let key = "k".repeat(1_000_000);
+        let e = read(&format!("{key} = 1.0\n")).unwrap_err().to_string();
+        assert!(e.len() < 400, "{} characters", e.len());
     }
 
     #[test]

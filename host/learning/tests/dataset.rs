@@ -114,3 +114,49 @@ fn a_recording_degrades_the_features_and_keeps_the_labels() {
         serde_json::from_slice(&read(one.path(), "manifest.json")).unwrap();
     assert_eq!(manifest["recording"]["rate_hz"], 20.0, "{manifest}");
 }
+
+#[test]
+fn a_set_is_replaced_whole_and_leftovers_of_dead_runs_are_swept() {
+    // Invariant: generating over an existing set replaces its four files together, keeps the
+    // user's other files, and leaves nothing hidden beside the folder; what a killed run
+    // (a pid no longer alive) left there is removed by the next run.
+    let root = tempfile::tempdir().unwrap();
+    let out = root.path().join("set");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(out.join("manifest.json"), "{\"old\": true}").unwrap();
+    std::fs::write(out.join("notes.txt"), "mine").unwrap();
+    let dead = root.path().join(".set.knack-generate-4000000000");
+    std::fs::create_dir_all(&dead).unwrap();
+    std::fs::write(dead.join("train.npz"), "half").unwrap();
+    run(Family::Lshape, 2, &out);
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
+    assert_eq!(manifest["spec"]["family"], "lshape", "{manifest}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let mut names: Vec<String> = std::fs::read_dir(root.path())
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["set"], "nothing beside the set");
+    let mut inside: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    inside.sort();
+    assert_eq!(
+        inside,
+        [
+            "manifest.json",
+            "notes.txt",
+            "test.npz",
+            "train.npz",
+            "val.npz"
+        ]
+    );
+}

@@ -184,8 +184,8 @@ pub(crate) fn write_dataset(
     out: &Path,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Summary, DatasetError> {
-    std::fs::create_dir_all(out).map_err(|e| FileError::io(out, e))?;
-    let tmp = TempDir(out.join(format!(".knack-generate-{}", std::process::id())));
+    let tmp = TempDir(beside(out, "generate", std::process::id())?);
+    sweep_dead_runs(out);
     std::fs::create_dir_all(&tmp.0).map_err(|e| FileError::io(&tmp.0, e))?;
     let names = ["train", "val", "test"];
     let mut summary = Summary {
@@ -249,9 +249,76 @@ pub(crate) fn write_dataset(
     let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
     let manifest_file = tmp.0.join("manifest.json");
     std::fs::write(&manifest_file, text).map_err(|e| FileError::io(&manifest_file, e))?;
-    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
-        let (from, to) = (tmp.0.join(name), out.join(name));
-        std::fs::rename(&from, &to).map_err(|e| FileError::io(&to, e))?;
-    }
+    move_into_place(&tmp.0, out)?;
     Ok(summary)
+}
+
+/// The files of a data set; anything else in its folder is the user's and is kept.
+const SET_FILES: [&str; 4] = ["train.npz", "val.npz", "test.npz", "manifest.json"];
+
+/// A hidden sibling of folder `out` for run `pid`'s `what` (`generate`: the set being made;
+/// `old`: the set it replaces, while it is swapped out).
+fn beside(out: &Path, what: &str, pid: u32) -> Result<PathBuf, DatasetError> {
+    let name = out
+        .file_name()
+        .ok_or_else(|| FileError::unusable(out, "not a folder name for a data set"))?;
+    Ok(out.with_file_name(format!(".{}.knack-{what}-{pid}", name.to_string_lossy())))
+}
+
+/// Moves the finished set in `made` into place as folder `out`, whole: a reader sees the old
+/// set or the new one, never a mix. An existing `out` is renamed aside first, its other
+/// files are moved into the new set, and it is removed. A kill between the two renames leaves
+/// no `out`, and both sets whole beside it.
+fn move_into_place(made: &Path, out: &Path) -> Result<(), DatasetError> {
+    let io = |file: &Path| {
+        let file = file.to_path_buf();
+        move |e| DatasetError::from(FileError::io(&file, e))
+    };
+    if !out.exists() {
+        return std::fs::rename(made, out).map_err(io(out));
+    }
+    let old = beside(out, "old", std::process::id())?;
+    std::fs::rename(out, &old).map_err(io(out))?;
+    std::fs::rename(made, out).map_err(io(out))?;
+    let kept = std::fs::read_dir(&old).map_err(io(&old))?;
+    for entry in kept.filter_map(Result::ok) {
+        let name = entry.file_name();
+        if !SET_FILES.iter().any(|f| name.to_str() == Some(f)) {
+            std::fs::rename(entry.path(), out.join(&name)).map_err(io(&out.join(&name)))?;
+        }
+    }
+    let _ = std::fs::remove_dir_all(&old);
+    Ok(())
+}
+
+/// Removes what killed runs left beside `out`: sets half made, and old sets swapped out but
+/// not removed, of processes that are no longer alive (Linux: no `/proc/PID`).
+fn sweep_dead_runs(out: &Path) {
+    let (Some(parent), Some(name)) = (out.parent(), out.file_name()) else {
+        return;
+    };
+    let parent = if parent.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        parent
+    };
+    let prefix = format!(".{}.knack-", name.to_string_lossy());
+    let Ok(entries) = std::fs::read_dir(parent) else {
+        return;
+    };
+    for entry in entries.filter_map(Result::ok) {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
+            continue;
+        };
+        let pid = ["generate-", "old-"]
+            .iter()
+            .find_map(|kind| rest.strip_prefix(kind))
+            .and_then(|pid| pid.parse::<u32>().ok());
+        if let Some(pid) = pid {
+            if !Path::new(&format!("/proc/{pid}")).exists() {
+                let _ = std::fs::remove_dir_all(entry.path());
+            }
+        }
+    }
 }
