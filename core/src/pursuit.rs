@@ -33,10 +33,11 @@ pub const MAX_SEARCH: u32 = 16;
 /// Most segments the rear nearest-point descent moves in one tick.
 const REAR_STEPS: u32 = 2;
 
-/// Two candidates for the progress point whose distances from the tool differ by less than
-/// this (near the path; the squared distances are compared) are a tie, metres. The legs of a
-/// full reversal 100 m from the origin are rounded apart by up to about 8 µm; on any other
-/// path the tie moves the progress at most this far ahead of the nearest point.
+/// Two candidates for the progress point whose squared distances from the tool differ by
+/// less than the square of this are a tie, metres: a margin of this much for a tool on the
+/// path (the rest point of a full reversal), FOLD² / 2d for one d off it. The legs of a full
+/// reversal 100 m from the origin are rounded apart by up to about 8 µm; on any other path
+/// the tie moves the progress at most this far ahead of the nearest point.
 const FOLD: f32 = 5e-5;
 
 /// Progress smaller than this does not count as motion for the stall watch, metres.

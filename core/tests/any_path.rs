@@ -679,14 +679,12 @@ fn random_strokes_finish() {
     let cases = only.map_or(cases, |k| cases.max(k + 1));
     // KNACK_ANY_PATH_SHARD=i/n runs only the cases k with k mod n = i: a long run split over
     // processes (each pinned to a core, say) that can be paused and resumed one at a time.
-    let (shard, shards): (u64, u64) = std::env::var("KNACK_ANY_PATH_SHARD")
-        .ok()
-        .and_then(|v| {
-            let (i, n) = v.split_once('/')?;
-            Some((i.parse().ok()?, n.parse().ok()?))
-        })
-        .filter(|(i, n)| i < n)
-        .unwrap_or((0, 1));
+    let (shard, shards): (u64, u64) = std::env::var("KNACK_ANY_PATH_SHARD").map_or((0, 1), |v| {
+        v.split_once('/')
+            .and_then(|(i, n)| Some((i.parse().ok()?, n.parse().ok()?)))
+            .filter(|(i, n)| i < n)
+            .unwrap_or_else(|| panic!("KNACK_ANY_PATH_SHARD={v}: expected i/n with i < n"))
+    });
     let started = std::time::Instant::now();
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get()) as u64;
     let tally = std::thread::scope(|s| {
@@ -696,8 +694,9 @@ fn random_strokes_finish() {
                     .stack_size(STACK)
                     .spawn_scoped(s, move || {
                         let mut tally = Tally::default();
-                        for case in (t..cases).step_by(threads as usize) {
-                            if only.is_none_or(|only| only == case) && case % shards == shard {
+                        let first = shard + t * shards;
+                        for case in (first..cases).step_by((threads * shards) as usize) {
+                            if only.is_none_or(|only| only == case) {
                                 tally.add(case, &random_case(case));
                             }
                         }
@@ -712,7 +711,8 @@ fn random_strokes_finish() {
             .fold(Tally::default(), Tally::merge)
     });
     eprintln!(
-        "{cases} random strokes (shard {shard}/{shards}) in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad, at most {:.0} % of its case's allowance; {} broke an invariant",
+        "{} random strokes (shard {shard}/{shards} of {cases}) in {:.1} s: worst cross-track away from turns {:.5} m (bound {CROSS_TRACK}), worst tilt overshoot {:.3} rad, at most {:.0} % of its case's allowance; {} broke an invariant",
+        tally.run,
         started.elapsed().as_secs_f32(),
         tally.cross_track,
         tally.overshoot,
@@ -760,6 +760,8 @@ fn random_case(case: u64) -> Case {
 /// What a batch of random cases measured, and the ones that broke an invariant.
 #[derive(Default)]
 struct Tally {
+    /// Cases run.
+    run: u64,
     cross_track: f32,
     overshoot: f32,
     /// The largest share of its case's tilt allowance (bound − commanded) a run used.
@@ -769,6 +771,7 @@ struct Tally {
 
 impl Tally {
     fn add(&mut self, case: u64, data: &Case) {
+        self.run += 1;
         match verify(data) {
             Ok(r) => {
                 let commanded = largest_tilt(&data.rules);
@@ -782,6 +785,7 @@ impl Tally {
     }
 
     fn merge(mut self, other: Tally) -> Tally {
+        self.run += other.run;
         self.cross_track = self.cross_track.max(other.cross_track);
         self.overshoot = self.overshoot.max(other.overshoot);
         self.allowance_used = self.allowance_used.max(other.allowance_used);

@@ -262,6 +262,7 @@ fn a_damaged_record_is_refused_before_it_is_replayed() {
         )
     };
     let rules = |tick: u64| format!(r#"{{"kind":"rules","tick":{tick},"sequence":1,"rules":[]}}"#);
+    let path = |tick: u64| format!(r#"{{"kind":"path","tick":{tick},"id":1,"waypoints":[]}}"#);
     let cases = [
         (
             record("18446744073709551615", ""),
@@ -272,8 +273,8 @@ fn a_damaged_record_is_refused_before_it_is_replayed() {
             "events[1] (tick 10) is out of order after events[0] (tick 50)",
         ),
         (
-            record("100", &format!("{},{}", rules(10), rules(10))),
-            "events[1] (tick 10) is out of order",
+            record("100", &format!("{},{}", path(10), rules(10))),
+            "events[1] (tick 10) is out of order after events[0] (tick 10)",
         ),
         (
             record("100", &rules(100)),

@@ -594,10 +594,15 @@ fn a_second_controller_on_a_busy_bus_refuses_to_start() {
     let mut first = controller(&bus, &[]);
     let mut watch = Watch::new(&bus);
     let idle = watch.until("the first controller idling", |t| t.loop_tick > 10);
-    let out = Command::new(KNACK)
-        .args(["controller", "--service", &bus, "--ticks", "100"])
+    let started = Instant::now();
+    let out = Command::new("timeout")
+        .args(["30", KNACK, "controller", "--service", &bus])
         .output()
         .expect("run a second controller");
+    assert!(
+        started.elapsed() < Duration::from_secs(10),
+        "it refused at once"
+    );
     let text = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && text.contains(&format!("bus {bus} is busy")),

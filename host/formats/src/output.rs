@@ -133,6 +133,9 @@ const BUFFER: usize = 1 << 16;
 /// Removes `.NAME.tmp-PID` files beside `target` whose process is no longer alive (Linux: no
 /// `/proc/PID`): what a run killed while it wrote `target` left.
 fn sweep_dead_runs(target: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
     let folder = match target.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),

@@ -299,13 +299,20 @@ pub fn run(
     let mut queue: Box<TelemetryQueue> = Box::default();
     let (mut producer, consumer) = queue.split();
     let finished = AtomicBool::new(false);
+    // Set when the publisher thread ends early (a busy bus, a shared-memory error): the loop
+    // stops at once rather than tick without telemetry.
+    let publisher_failed = AtomicBool::new(false);
     std::thread::scope(|scope| {
         // Spawned before the loop asks for SCHED_FIFO, so that it does not inherit it; a small
         // stack, since every page of it is locked.
         let publisher = std::thread::Builder::new()
             .name("telemetry".into())
             .stack_size(PUBLISHER_STACK)
-            .spawn_scoped(scope, || publish(settings, consumer, &finished))
+            .spawn_scoped(scope, || {
+                let published = publish(settings, consumer, &finished);
+                publisher_failed.store(published.is_err(), Ordering::Relaxed);
+                published
+            })
             .map_err(|e| LiveError::Publisher(e.to_string()))?;
         let realtime = realtime_setup(settings.cpu, settings.priority);
         for line in &realtime {
@@ -321,7 +328,10 @@ pub fn run(
         let mut ticks = 0u64;
         let mut dropped = 0u64;
         let mut result = Ok(());
-        while !stop.load(Ordering::Relaxed) && settings.ticks.is_none_or(|n| ticks < n) {
+        while !stop.load(Ordering::Relaxed)
+            && !publisher_failed.load(Ordering::Relaxed)
+            && settings.ticks.is_none_or(|n| ticks < n)
+        {
             clock.wait();
             match lp.tick(clock.overran()) {
                 Ok(t) => dropped += u64::from(producer.enqueue(t).is_err()),

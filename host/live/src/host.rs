@@ -189,7 +189,7 @@ fn same_robot(
         if !noticed && begun.elapsed() >= NO_CONTROLLER_NOTICE && wait > NO_CONTROLLER_NOTICE {
             noticed = true;
             eprintln!(
-                "host: no controller on bus {bus} yet; waiting up to {:.0} s in all (start one with `knack controller --service {bus}`)",
+                "host: no controller on bus {bus} yet; waiting up to {} s in all for one (`knack controller --service {bus}`)",
                 wait.as_secs_f64()
             );
         }

@@ -58,7 +58,7 @@ pub enum LiveError {
     },
     #[error("the controller's robot message was rejected: {0}")]
     Robot(knack_shm::WireError),
-    #[error("no controller answered on bus {bus} within {:.0} s", waited.as_secs_f64())]
+    #[error("no controller answered on bus {bus} within {} s", waited.as_secs_f64())]
     NoController {
         bus: String,
         waited: std::time::Duration,

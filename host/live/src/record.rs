@@ -278,8 +278,9 @@ impl RecordFile {
 
     /// What a live run could not have written: more ticks than [`MAX_RECORD_SECONDS`] at the
     /// robot's rate (a replay of them would not end), more events than [`EVENTS`], an event
-    /// at or past the end, events out of tick order, or two of one kind at one tick (the loop
-    /// applies rules before a path).
+    /// at or past the end, or events out of tick order (at one tick, rules come before a
+    /// path, as the loop applies them; several rule sets may share tick 0, before the first
+    /// path, and the last one holds).
     fn check(&self) -> Result<(), String> {
         let most = u64::from(self.params().rate_hz) * MAX_RECORD_SECONDS;
         if self.ticks > most {
@@ -302,9 +303,9 @@ impl RecordFile {
                 ));
             }
             if let Some(before) = k.checked_sub(1).and_then(|b| self.events.get(b)) {
-                if order(e) <= order(before) {
+                if order(e) < order(before) {
                     return Err(format!(
-                        "events[{k}] (tick {}) is out of order after events[{}] (tick {}): events go in tick order, rules before a path, one of each per tick",
+                        "events[{k}] (tick {}) is out of order after events[{}] (tick {}): events go in tick order, rules before a path",
                         e.tick(),
                         k - 1,
                         before.tick()

@@ -184,7 +184,9 @@ pub(crate) fn write_dataset(
     out: &Path,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Summary, DatasetError> {
-    let tmp = TempDir(beside(out, "generate", std::process::id())?);
+    let place = Placement::of(out)?;
+    let out = place.out.as_path();
+    let tmp = TempDir(place.staging(std::process::id())?);
     sweep_dead_runs(out);
     std::fs::create_dir_all(&tmp.0).map_err(|e| FileError::io(&tmp.0, e))?;
     let names = ["train", "val", "test"];
@@ -249,8 +251,68 @@ pub(crate) fn write_dataset(
     let text = serde_json::to_string_pretty(&manifest).unwrap_or_default();
     let manifest_file = tmp.0.join("manifest.json");
     std::fs::write(&manifest_file, text).map_err(|e| FileError::io(&manifest_file, e))?;
-    move_into_place(&tmp.0, out)?;
+    if place.inside {
+        replace_files(&tmp.0, out)?;
+    } else {
+        move_into_place(&tmp.0, out)?;
+    }
     Ok(summary)
+}
+
+/// Where a data set goes and where it is made.
+struct Placement {
+    /// The folder, resolved (a link followed, `.` named) when it exists.
+    out: PathBuf,
+    /// Made inside `out`, not beside it: `out` is a mount point, which a rename cannot move.
+    inside: bool,
+}
+
+impl Placement {
+    /// Checked before anything is generated: `out` is a folder or does not exist yet.
+    fn of(out: &Path) -> Result<Self, DatasetError> {
+        match std::fs::metadata(out) {
+            Ok(m) if m.is_dir() => {
+                let out = out.canonicalize().map_err(|e| FileError::io(out, e))?;
+                let inside = out.parent().is_none_or(|parent| {
+                    use std::os::unix::fs::MetadataExt;
+                    std::fs::metadata(parent).map_or(true, |p| p.dev() != m.dev())
+                });
+                Ok(Self { out, inside })
+            }
+            Ok(_) => {
+                Err(FileError::unusable(out, "is not a folder (a data set is a folder)").into())
+            }
+            Err(_) => Ok(Self {
+                out: out.to_path_buf(),
+                inside: false,
+            }),
+        }
+    }
+
+    fn staging(&self, pid: u32) -> Result<PathBuf, DatasetError> {
+        match self.inside {
+            true => Ok(self.out.join(format!(".knack-generate-{pid}"))),
+            false => beside(&self.out, "generate", pid),
+        }
+    }
+}
+
+/// Replaces the set's files in `out` by those made in `made` (inside `out`): the old manifest
+/// goes first and the new one comes last, so an interrupted replacement leaves no manifest,
+/// and `knack eval` and the trainer refuse the folder rather than read a mix.
+fn replace_files(made: &Path, out: &Path) -> Result<(), DatasetError> {
+    let manifest = out.join("manifest.json");
+    match std::fs::remove_file(&manifest) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(FileError::io(&manifest, e).into())
+        }
+        _ => {}
+    }
+    for name in SET_FILES {
+        let (from, to) = (made.join(name), out.join(name));
+        std::fs::rename(&from, &to).map_err(|e| FileError::io(&to, e))?;
+    }
+    Ok(())
 }
 
 /// The files of a data set; anything else in its folder is the user's and is kept.
@@ -279,7 +341,11 @@ fn move_into_place(made: &Path, out: &Path) -> Result<(), DatasetError> {
     }
     let old = beside(out, "old", std::process::id())?;
     std::fs::rename(out, &old).map_err(io(out))?;
-    std::fs::rename(made, out).map_err(io(out))?;
+    if let Err(e) = std::fs::rename(made, out) {
+        // Put the old set back: nothing is lost.
+        let _ = std::fs::rename(&old, out);
+        return Err(io(out)(e));
+    }
     let kept = std::fs::read_dir(&old).map_err(io(&old))?;
     for entry in kept.filter_map(Result::ok) {
         let name = entry.file_name();
@@ -291,9 +357,14 @@ fn move_into_place(made: &Path, out: &Path) -> Result<(), DatasetError> {
     Ok(())
 }
 
-/// Removes what killed runs left beside `out`: sets half made, and old sets swapped out but
-/// not removed, of processes that are no longer alive (Linux: no `/proc/PID`).
+/// Cleans up after killed runs (processes no longer alive: Linux, no `/proc/PID`) beside
+/// `out`: a set half made is removed; an old set swapped out is put back when `out` is
+/// missing (the run died between its two renames) and otherwise left alone, since the user's
+/// files may still be in it.
 fn sweep_dead_runs(out: &Path) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
     let (Some(parent), Some(name)) = (out.parent(), out.file_name()) else {
         return;
     };
@@ -311,14 +382,14 @@ fn sweep_dead_runs(out: &Path) {
         let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
             continue;
         };
-        let pid = ["generate-", "old-"]
-            .iter()
-            .find_map(|kind| rest.strip_prefix(kind))
-            .and_then(|pid| pid.parse::<u32>().ok());
-        if let Some(pid) = pid {
-            if !Path::new(&format!("/proc/{pid}")).exists() {
-                let _ = std::fs::remove_dir_all(entry.path());
-            }
+        let dead = |pid: &str| {
+            pid.parse::<u32>()
+                .is_ok_and(|pid| !Path::new(&format!("/proc/{pid}")).exists())
+        };
+        if rest.strip_prefix("generate-").is_some_and(dead) {
+            let _ = std::fs::remove_dir_all(entry.path());
+        } else if rest.strip_prefix("old-").is_some_and(dead) && !out.exists() {
+            let _ = std::fs::rename(entry.path(), out);
         }
     }
 }
