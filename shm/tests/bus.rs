@@ -9,15 +9,21 @@ fn bus_name(test: &str) -> String {
     format!("s{}-{test}", std::process::id())
 }
 
-fn shm_files(bus: &str) -> Vec<String> {
-    std::fs::read_dir("/dev/shm")
+/// Files of `folder` whose name holds bus `name`'s resource prefix.
+fn files_of(bus: &str, folder: &str) -> Vec<std::path::PathBuf> {
+    let prefix = format!("knack_{bus}_");
+    std::fs::read_dir(folder)
         .map(|d| {
             d.filter_map(Result::ok)
-                .map(|e| e.file_name().to_string_lossy().into_owned())
-                .filter(|n| n.contains(bus))
+                .map(|e| e.path())
+                .filter(|p| p.to_string_lossy().contains(&prefix))
                 .collect()
         })
         .unwrap_or_default()
+}
+
+fn shm_files(bus: &str) -> Vec<std::path::PathBuf> {
+    files_of(bus, "/dev/shm")
 }
 
 #[test]
@@ -66,7 +72,7 @@ fn the_last_node_of_a_bus_leaves_nothing_behind() {
     assert!(!shm_files(&name).is_empty(), "a node is still open");
     drop(sub);
     drop(a);
-    assert_eq!(shm_files(&name), Vec::<String>::new());
+    assert_eq!(shm_files(&name), Vec::<std::path::PathBuf>::new());
 }
 
 #[test]
@@ -79,17 +85,11 @@ fn only_the_owner_can_open_a_bus() {
     let bus = Bus::open(&name).unwrap();
     let _publisher = bus.telemetry_publisher().unwrap();
     let _subscriber = bus.rules_subscriber().unwrap();
-    let mut files: Vec<std::path::PathBuf> = Vec::new();
-    for folder in ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"] {
-        if let Ok(entries) = std::fs::read_dir(folder) {
-            files.extend(
-                entries
-                    .filter_map(Result::ok)
-                    .map(|e| e.path())
-                    .filter(|p| p.to_string_lossy().contains(&format!("knack_{name}_"))),
-            );
-        }
-    }
+    let files: Vec<std::path::PathBuf> =
+        ["/dev/shm", "/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services"]
+            .into_iter()
+            .flat_map(|folder| files_of(&name, folder))
+            .collect();
     assert!(files.len() >= 4, "the bus's files: {files:?}");
     for file in files
         .iter()

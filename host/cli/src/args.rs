@@ -76,7 +76,10 @@ pub fn read_demonstration(
 /// ±[`knack_core::MAX_COORDINATE_M`] or a time beyond ±[`MAX_SECONDS`], naming the sample.
 fn within_reach(file: &Path, demo: &[knack_formats::Sample]) -> Result<(), FileError> {
     let reach = knack_core::MAX_COORDINATE_M;
-    let far = |s: &knack_formats::Sample| s.position.iter().any(|c| c.abs() > reach);
+    let far = |s: &knack_formats::Sample| {
+        knack_core::checked_pose(&s.position, &s.orientation)
+            == Err(knack_core::PoseFault::OutOfRange)
+    };
     if let Some(k) = demo.iter().position(far) {
         return Err(FileError::unusable(
             file,
@@ -204,19 +207,18 @@ pub const MAX_SECONDS: f64 = 1e9;
 
 /// A time in seconds, above 0 and at most [`MAX_SECONDS`] (clap value parser).
 pub fn seconds(text: &str) -> Result<f64, String> {
-    match positive(text)? {
-        v if v <= MAX_SECONDS => Ok(v),
-        v => Err(format!(
-            "{v} s is longer than the longest wait, {MAX_SECONDS:e} s"
-        )),
-    }
+    positive(text).and_then(at_most_the_longest_wait)
 }
 
 /// A delay in seconds, at least 0 and at most [`MAX_SECONDS`] (clap value parser).
 pub fn delay_seconds(text: &str) -> Result<f64, String> {
-    match non_negative(text)? {
-        v if v <= MAX_SECONDS => Ok(v),
-        v => Err(format!(
+    non_negative(text).and_then(at_most_the_longest_wait)
+}
+
+fn at_most_the_longest_wait(v: f64) -> Result<f64, String> {
+    match v <= MAX_SECONDS {
+        true => Ok(v),
+        false => Err(format!(
             "{v} s is longer than the longest wait, {MAX_SECONDS:e} s"
         )),
     }

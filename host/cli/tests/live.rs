@@ -521,12 +521,7 @@ fn a_cleanly_closed_bus_leaves_nothing_in_dev_shm() {
     let bus = bus_name("clean");
     let out = controller(&bus, &["--ticks", "300"]).wait();
     assert!(out.status.success());
-    let left: Vec<PathBuf> = std::fs::read_dir("/dev/shm")
-        .expect("/dev/shm")
-        .filter_map(Result::ok)
-        .map(|e| e.path())
-        .filter(|p| p.display().to_string().contains(&bus))
-        .collect();
+    let left = shm_files(&bus);
     assert!(left.is_empty(), "left behind: {left:?}");
 }
 

@@ -130,27 +130,34 @@ enum Sink {
 /// Buffered output is flushed in pieces of this size.
 const BUFFER: usize = 1 << 16;
 
-/// Removes `.NAME.tmp-PID` files beside `target` whose process is no longer alive (Linux: no
-/// `/proc/PID`): what a run killed while it wrote `target` left.
-fn sweep_dead_runs(target: &Path, name: &str) {
-    if !Path::new("/proc/self").exists() {
-        return;
-    }
-    let folder = match target.parent() {
+/// The folder `path` lies in (`.` for a bare name).
+pub fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
-    };
+    }
+}
+
+/// True when `pid` (as written in a leftover's name) names a process that is no longer alive
+/// (Linux: no `/proc/PID`). False when it cannot tell: not a pid, or no `/proc`.
+pub fn dead_process(pid: &str) -> bool {
+    Path::new("/proc/self").exists()
+        && pid
+            .parse::<u32>()
+            .is_ok_and(|pid| !Path::new(&format!("/proc/{pid}")).exists())
+}
+
+/// Removes `.NAME.tmp-PID` files beside `target` whose process is no longer alive: what a run
+/// killed while it wrote `target` left.
+fn sweep_dead_runs(target: &Path, name: &str) {
     let prefix = format!(".{name}.tmp-");
-    let Ok(entries) = std::fs::read_dir(folder) else {
+    let Ok(entries) = std::fs::read_dir(folder_of(target)) else {
         return;
     };
     for entry in entries.filter_map(Result::ok) {
         let file = entry.file_name();
-        let pid = file
-            .to_str()
-            .and_then(|f| f.strip_prefix(&prefix))
-            .and_then(|pid| pid.parse::<u32>().ok());
-        if pid.is_some_and(|pid| !Path::new(&format!("/proc/{pid}")).exists()) {
+        let left = file.to_str().and_then(|f| f.strip_prefix(&prefix));
+        if left.is_some_and(dead_process) {
             let _ = std::fs::remove_file(entry.path());
         }
     }

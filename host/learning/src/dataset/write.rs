@@ -8,7 +8,7 @@ use super::{split, DatasetError, Draw, Object, GENERATOR_VERSION};
 use crate::features::{CORNER_FLAG, FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
 use crate::labels::{class_index, class_names};
 use knack_formats::npz::{ArrayId, NpzStream};
-use knack_formats::FileError;
+use knack_formats::{output, FileError};
 use knack_geometry::{CloudSpec, Segmenter};
 use rayon::prelude::*;
 use serde_json::json;
@@ -362,19 +362,11 @@ fn move_into_place(made: &Path, out: &Path) -> Result<(), DatasetError> {
 /// missing (the run died between its two renames) and otherwise left alone, since the user's
 /// files may still be in it.
 fn sweep_dead_runs(out: &Path) {
-    if !Path::new("/proc/self").exists() {
+    let Some(name) = out.file_name() else {
         return;
-    }
-    let (Some(parent), Some(name)) = (out.parent(), out.file_name()) else {
-        return;
-    };
-    let parent = if parent.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        parent
     };
     let prefix = format!(".{}.knack-", name.to_string_lossy());
-    let Ok(entries) = std::fs::read_dir(parent) else {
+    let Ok(entries) = std::fs::read_dir(output::folder_of(out)) else {
         return;
     };
     for entry in entries.filter_map(Result::ok) {
@@ -382,13 +374,12 @@ fn sweep_dead_runs(out: &Path) {
         let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else {
             continue;
         };
-        let dead = |pid: &str| {
-            pid.parse::<u32>()
-                .is_ok_and(|pid| !Path::new(&format!("/proc/{pid}")).exists())
-        };
-        if rest.strip_prefix("generate-").is_some_and(dead) {
+        if rest
+            .strip_prefix("generate-")
+            .is_some_and(output::dead_process)
+        {
             let _ = std::fs::remove_dir_all(entry.path());
-        } else if rest.strip_prefix("old-").is_some_and(dead) && !out.exists() {
+        } else if rest.strip_prefix("old-").is_some_and(output::dead_process) && !out.exists() {
             let _ = std::fs::rename(entry.path(), out);
         }
     }
