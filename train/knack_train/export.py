@@ -9,6 +9,7 @@ import onnxruntime as ort
 import torch
 
 from .data import collate
+from .stamp import stamp
 
 INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
 OUTPUTS = ["velocity_logits", "orientation_logits", "values", "cad_embedding"]
@@ -67,6 +68,7 @@ def export(model, manifest, split, path, train=None):
         graph.metadata_props.add(key=k, value=v)
     onnx.checker.check_model(graph)
     onnx.save(graph, str(path))
+    stamp(path)
     check(model, path, args)
 
 

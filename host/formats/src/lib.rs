@@ -13,6 +13,7 @@ pub mod json;
 pub mod maskplanner;
 pub mod mesh;
 pub mod npz;
+pub mod onnx;
 pub mod output;
 pub mod path_csv;
 pub mod robot;

@@ -7,7 +7,7 @@
 
 use crate::FileError;
 use ndarray::{ArrayBase, DataOwned, Dimension};
-use ndarray_npy::{NpzReader, ReadableElement};
+use ndarray_npy::{ReadNpyExt, ReadableElement};
 use std::fs::File;
 use std::io::{self, BufReader, BufWriter, Read, Seek, Write};
 use std::path::{Path, PathBuf};
@@ -179,37 +179,120 @@ impl Drop for NpzStream {
 /// An npz file open for reading arrays by name.
 pub struct Npz {
     file: PathBuf,
-    reader: NpzReader<File>,
+    zip: zip::ZipArchive<File>,
 }
+
+/// Deflate cannot expand data more than about 1032 times; a zip entry that claims more is lying
+/// about its size.
+const MAX_DEFLATE_RATIO: u64 = 1100;
 
 impl Npz {
     /// Opens `file`.
     pub fn open(file: &Path) -> Result<Self, FileError> {
         let f = crate::open_regular(file)?;
-        let reader = NpzReader::new(f)
+        let zip = zip::ZipArchive::new(f)
             .map_err(|e| FileError::unusable(file, format!("not an npz file: {e}")))?;
         Ok(Self {
             file: file.to_path_buf(),
-            reader,
+            zip,
         })
     }
 
-    /// Array `name`, of element type and dimension `A`, `D`.
+    /// Array `name`, of element type and dimension `A`, `D`. Its header is checked against the
+    /// bytes the file holds before anything is allocated for it.
     pub fn array<S, D>(&mut self, name: &str) -> Result<ArrayBase<S, D>, FileError>
     where
         S: DataOwned,
         S::Elem: ReadableElement,
         D: Dimension,
     {
-        self.reader
-            .by_name(name)
-            .map_err(|e| FileError::unusable(&self.file, format!("array {name}: {e}")))
+        let bad = |what: String| FileError::unusable(&self.file, format!("array {name}: {what}"));
+        let entry = [format!("{name}.npy"), name.to_string()]
+            .into_iter()
+            .find(|n| self.zip.index_for_name(n).is_some())
+            .ok_or_else(|| bad("not in the file".into()))?;
+        {
+            let mut e = self.zip.by_name(&entry).map_err(|e| bad(e.to_string()))?;
+            let (size, packed) = (e.size(), e.compressed_size());
+            if e.compression() != CompressionMethod::Stored
+                && size > packed.saturating_mul(MAX_DEFLATE_RATIO)
+            {
+                return Err(bad(format!(
+                    "the zip entry claims {size} bytes from {packed} compressed"
+                )));
+            }
+            let (header, data) = npy_extent(&mut e).map_err(bad)?;
+            if Some(size) != header.checked_add(data) {
+                return Err(bad(format!(
+                    "its header claims {data} bytes of data, the file holds {}",
+                    size.saturating_sub(header)
+                )));
+            }
+        }
+        let e = self.zip.by_name(&entry).map_err(|e| bad(e.to_string()))?;
+        ArrayBase::<S, D>::read_npy(e).map_err(|e| bad(e.to_string()))
     }
 
     /// The file's name.
     pub fn file(&self) -> &Path {
         &self.file
     }
+}
+
+/// The length of an npy stream's header and the data bytes its shape and type claim.
+fn npy_extent(r: &mut impl Read) -> Result<(u64, u64), String> {
+    let mut start = [0u8; 8];
+    r.read_exact(&mut start)
+        .map_err(|_| "not an npy array (too short)".to_string())?;
+    if &start[..6] != b"\x93NUMPY" {
+        return Err("not an npy array (no magic string)".into());
+    }
+    let (len, prefix) = match start[6] {
+        1 => {
+            let mut l = [0u8; 2];
+            r.read_exact(&mut l).map_err(|e| e.to_string())?;
+            (u64::from(u16::from_le_bytes(l)), 10)
+        }
+        2 | 3 => {
+            let mut l = [0u8; 4];
+            r.read_exact(&mut l).map_err(|e| e.to_string())?;
+            (u64::from(u32::from_le_bytes(l)), 12)
+        }
+        v => return Err(format!("npy version {v} is not one numpy writes")),
+    };
+    if len > 1 << 16 {
+        return Err(format!("an npy header of {len} bytes"));
+    }
+    let mut dict = Vec::new();
+    r.take(len)
+        .read_to_end(&mut dict)
+        .map_err(|e| e.to_string())?;
+    let dict = String::from_utf8_lossy(&dict);
+    let field = |key: &str| {
+        let at = dict.find(&format!("'{key}':"))? + key.len() + 3;
+        Some(dict[at..].trim_start())
+    };
+    let descr = field("descr").ok_or("the npy header has no descr")?;
+    let width: u64 = descr
+        .trim_start_matches(['\'', '<', '>', '|', '='])
+        .trim_start_matches(char::is_alphabetic)
+        .split('\'')
+        .next()
+        .and_then(|w| w.parse().ok())
+        .ok_or("the npy header's descr has no element size")?;
+    let shape = field("shape")
+        .and_then(|s| s.strip_prefix('('))
+        .and_then(|s| s.split(')').next())
+        .ok_or("the npy header has no shape")?;
+    let mut elements = 1u64;
+    for dim in shape.split(',').map(str::trim).filter(|d| !d.is_empty()) {
+        let dim: u64 = dim
+            .parse()
+            .map_err(|_| format!("shape entry {dim:?} is not a size"))?;
+        elements = elements.checked_mul(dim).ok_or("its shape overflows")?;
+    }
+    let data = elements.checked_mul(width).ok_or("its shape overflows")?;
+    Ok((prefix + len, data))
 }
 
 #[cfg(test)]

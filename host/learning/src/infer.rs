@@ -183,15 +183,14 @@ impl RuleModel {
             file: name.to_path_buf(),
             what,
         };
+        // The checksum is verified before tract reads a byte of the graph.
+        let meta = knack_formats::onnx::read_model_file(bytes)
+            .map_err(unreadable)?
+            .metadata;
         let onnx = tract_onnx::onnx();
         let proto = onnx
             .proto_model_for_read(&mut std::io::Cursor::new(bytes))
             .map_err(|e| unreadable(format!("{e:#}")))?;
-        let meta: HashMap<String, String> = proto
-            .metadata_props
-            .iter()
-            .map(|p| (p.key.clone(), p.value.clone()))
-            .collect();
         let get = |k: &str| {
             meta.get(k)
                 .cloned()

@@ -74,6 +74,22 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
             return Err(bad(format!("array {name}: {len} labels for {n} samples")));
         }
     }
+    finite("features", features.iter(), |i| {
+        format!("row {} column {}", i / FEATURES, i % FEATURES)
+    })
+    .map_err(&bad)?;
+    for (name, values) in [("velocity_value", &vv), ("orientation_value", &ov)] {
+        finite(name, values.iter(), |i| format!("sample {i}")).map_err(&bad)?;
+    }
+    let per_cloud = points.shape()[1] * 3;
+    finite("points", points.iter(), |i| {
+        format!(
+            "workpiece {} point {}",
+            i / per_cloud.max(1),
+            i % per_cloud.max(1) / 3
+        )
+    })
+    .map_err(&bad)?;
     let offsets = checked_offsets(&offsets, n, features.nrows()).map_err(&bad)?;
     let clouds = clouds(&points, [&c1, &c2], [&g1, &g2]).map_err(&bad)?;
     let object = object
@@ -120,6 +136,18 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
         values: vv.iter().zip(&ov).map(|(&a, &b)| [a, b]).collect(),
         clouds,
     })
+}
+
+/// Every value of array `name` is finite; `at` says where the `i`-th one is.
+fn finite<'a>(
+    name: &str,
+    values: impl Iterator<Item = &'a f32>,
+    at: impl Fn(usize) -> String,
+) -> Result<(), String> {
+    match values.enumerate().find(|(_, v)| !v.is_finite()) {
+        Some((i, v)) => Err(format!("array {name}: {} is {v}", at(i))),
+        None => Ok(()),
+    }
 }
 
 /// Offsets that start at 0, never go back, and end at the row count.
