@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Every check knack has, on a fresh machine: installs what it needs, then format, lints, the
 # core's firmware builds, and every test (the firmware digest test runs QEMU, the live tests run
-# controller and host processes over real shared memory), the trainer's round trip through
-# tract, and `knack demo`.
+# controller and host processes over real shared memory), 100,000 fuzz cases over every reader,
+# the trainer's round trip through tract, and `knack demo`.
 #
 # One build serves the lints, the tests and the binaries: the workspace is compiled once, in
 # the release profile, with clippy as the compiler's wrapper for knack's own crates (clippy
@@ -90,6 +90,9 @@ cargo test --workspace --release --locked
 
 knack=target/release/knack
 test -x target/release/knack-controller
+
+stage "fuzz: every reader and the wire decoders, 10,000 cases each (libFuzzer, coverage-guided; fuzz/run.sh)"
+fuzz/run.sh
 
 stage "python environment: waiting for the background install"
 if ! wait "$python_job"; then
