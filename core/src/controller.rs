@@ -114,6 +114,20 @@ impl Controller {
         Self::new(params, start)
     }
 
+    /// A controller whose robot is at rest at `at`, part-way along `path`: a restarted
+    /// controller resuming a run. It goes on from waypoint `next` (a transit to it, then its
+    /// stroke onward; the last waypoint if `next` is past it).
+    pub fn resume<const N: usize>(
+        params: ControlParams,
+        path: &Path<N>,
+        at: Pose,
+        next: u32,
+    ) -> Result<Self, ParamError> {
+        let mut c = Self::new(params, at)?;
+        c.cursor = Cursor::resume(path, &at, next);
+        Ok(c)
+    }
+
     /// The parameters.
     pub fn params(&self) -> &ControlParams {
         &self.params

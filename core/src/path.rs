@@ -123,6 +123,16 @@ pub enum PoseFault {
     NotUnitQuaternion,
 }
 
+impl core::fmt::Display for PoseFault {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            PoseFault::NotFinite => "non-finite value",
+            PoseFault::OutOfRange => "a coordinate beyond ±1000 m",
+            PoseFault::NotUnitQuaternion => "quaternion norm is not 1 (±1e-3)",
+        })
+    }
+}
+
 /// The orientation renormalised, when `position` and `orientation` are a pose a path takes
 /// (the checks [`Path::push`] makes of each waypoint on its own).
 pub fn checked_pose(position: &Vec3, orientation: &Quat) -> Result<Quat, PoseFault> {

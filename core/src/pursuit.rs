@@ -119,17 +119,22 @@ pub(crate) struct Lookahead {
 impl Cursor {
     /// A cursor that starts `path` from the body's (absolute) pose.
     pub(crate) fn start<const N: usize>(path: &Path<N>, body: &Pose) -> Self {
-        let phase = if path.is_empty() {
-            Phase::Done {
+        Self::resume(path, body, 0)
+    }
+
+    /// A cursor that goes on with `path` from the body's pose at waypoint `next` (the last
+    /// waypoint if `next` is past it): a transit there, then the stroke onward.
+    pub(crate) fn resume<const N: usize>(path: &Path<N>, body: &Pose, next: u32) -> Self {
+        let phase = match path.len().checked_sub(1) {
+            None => Phase::Done {
                 hold: *body,
                 stroke: 0,
-            }
-        } else {
-            Phase::Transit {
+            },
+            Some(last) => Phase::Transit {
                 from: body.position,
-                to: 0,
+                to: next.min(last as u32),
                 reached: 0.0,
-            }
+            },
         };
         Self {
             fingerprint: path.fingerprint(),

@@ -250,3 +250,42 @@ fn a_velocity_rule_keeps_the_tilts_overshoot() {
         }
     }
 }
+
+/// Invariant: a controller resumed part-way along a path (a restarted controller, its robot
+/// where the last run left it) goes on from there: its station along the path never falls
+/// more than one waypoint spacing behind where it resumed, it strays from the path no further
+/// than the uninterrupted run does (plus 0.5 mm), and it finishes; for 12 resume points along
+/// an L with a slow corner rule.
+#[test]
+fn a_resumed_controller_goes_on_from_where_the_tool_is() {
+    let path = l_path(0.2);
+    let rules = rules(&[(RuleKind::VelocityScale, Target::Corner, 0.5)]);
+    let params = ControlParams::default();
+    let whole = run(&path, &rules, params, 200_000);
+    assert!(whole.last().unwrap().done);
+    let strays = |o: &Output| station(&path, &o.pose.position).1;
+    let bound = whole.iter().map(strays).fold(0.0, f32::max) + 0.0005;
+    for k in 1..=12 {
+        let at = whole[whole.len() * k / 14];
+        let (resumed_at, _) = station(&path, &at.pose.position);
+        let mut c = Controller::resume(params, &path, at.pose, at.waypoint + 1).unwrap();
+        let mut done = false;
+        for _ in 0..200_000 {
+            let o = c.step(&path, &rules);
+            let (s, off) = station(&path, &o.pose.position);
+            assert!(
+                s >= resumed_at - 0.0021,
+                "resume {k}: fell back to {s} from {resumed_at}"
+            );
+            assert!(
+                off < bound,
+                "resume {k}: {off} m off the path (bound {bound})"
+            );
+            if o.done {
+                done = true;
+                break;
+            }
+        }
+        assert!(done, "resume {k} at {resumed_at} m did not finish");
+    }
+}

@@ -1,11 +1,13 @@
 //! The wire decoders, fed messages whose every field is drawn from the input (any bit pattern a
 //! hostile or broken publisher can leave in shared memory): rule sets, path chunks in any order
-//! and count, robots and telemetry. Each is decoded or refused; a decoded rule set or robot
+//! and count, robots, telemetry and heartbeats with a resume point. Each is decoded or refused; a decoded rule set or robot
 //! passes the core's checks and encodes back to the same value; a completed path holds only
 //! waypoints that passed validation and no more than its capacity.
 #![no_main]
 use arbitrary::{Result, Unstructured};
-use knack_shm::{PathAssembler, PathChunk, RobotMessage, RuleSetMessage, Telemetry, WireWaypoint};
+use knack_shm::{
+    Heartbeat, PathAssembler, PathChunk, RobotMessage, RuleSetMessage, Telemetry, WireWaypoint,
+};
 use libfuzzer_sys::fuzz_target;
 
 const CAPACITY: usize = 1024;
@@ -91,10 +93,24 @@ fn robot(u: &mut Unstructured) -> Result<()> {
 }
 
 fn telemetry(u: &mut Unstructured) -> Result<()> {
-    let mut t = Telemetry::new(u.arbitrary()?, u.arbitrary()?, u.arbitrary()?, None);
+    let mut t = Telemetry::new(u.arbitrary()?, u.arbitrary()?, u.arbitrary()?, 1, None);
     t.segment = u.arbitrary()?;
     t.faults = u.arbitrary()?;
     let _ = t.segment_class();
+    // A heartbeat carrying any last pose: its resume point is a pose a path could take.
+    t.path_id = u.arbitrary()?;
+    t.tick = u.arbitrary()?;
+    t.waypoint = u.arbitrary()?;
+    t.position = [0; 3].map(|_| f32::from_bits(u.arbitrary().unwrap_or(0)));
+    t.orientation = match u.arbitrary()? {
+        true => [1.0, 0.0, 0.0, 0.0],
+        false => [0; 4].map(|_| f32::from_bits(u.arbitrary().unwrap_or(0))),
+    };
+    let mut h = Heartbeat::new(u.arbitrary()?, Some(&t));
+    h.format = small(u, knack_shm::FORMAT)?;
+    if let Ok(Some(r)) = h.resume() {
+        assert!(knack_core::checked_pose(&r.at.position, &r.at.orientation).is_ok());
+    }
     Ok(())
 }
 

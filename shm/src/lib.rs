@@ -16,8 +16,8 @@ pub use assemble::PathAssembler;
 pub use bus::{drain, refresh, send, Bus, Pub, ShmError, Sub, PATH_CAPACITY, PORT_STACK};
 pub use knack_core as core;
 pub use wire::{
-    fault, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Telemetry, WireError, WireRule,
-    WireWaypoint, CHUNK, FORMAT,
+    fault, Heartbeat, PathChunk, Resume, RobotMessage, RuleSetMessage, Telemetry, WireError,
+    WireRule, WireWaypoint, CHUNK, FORMAT,
 };
 
 /// CLOCK_MONOTONIC now, nanoseconds: comparable between processes on one machine.

@@ -6,11 +6,12 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use knack_core::{
-    ControlParams, Output, Rule, RuleKind, RuleSet, SegmentClass, Target, Waypoint, MAX_RULES,
+    checked_pose, ControlParams, Output, Pose, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target,
+    Vec3, Waypoint, MAX_RULES,
 };
 
 /// Wire format version carried by every message.
-pub const FORMAT: u32 = 3;
+pub const FORMAT: u32 = 4;
 /// Waypoints per path chunk.
 pub const CHUNK: usize = 256;
 
@@ -18,7 +19,7 @@ pub const CHUNK: usize = 256;
 /// 2 none (inactive).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireRule/3")]
+#[type_name("knack::WireRule/4")]
 pub struct WireRule {
     pub kind: u32,
     pub target: u32,
@@ -28,7 +29,7 @@ pub struct WireRule {
 /// A complete rule set with its sequence number (which the controller logs when it applies it).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RuleSetMessage/3")]
+#[type_name("knack::RuleSetMessage/4")]
 pub struct RuleSetMessage {
     pub format: u32,
     /// Rules used out of `rules`.
@@ -42,7 +43,7 @@ pub struct RuleSetMessage {
 /// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireWaypoint/3")]
+#[type_name("knack::WireWaypoint/4")]
 pub struct WireWaypoint {
     pub position: [f32; 3],
     pub orientation: [f32; 4],
@@ -53,7 +54,7 @@ pub struct WireWaypoint {
 /// Chunk `index` of `chunks` of tagged path `path_id` (`total` waypoints in all).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("knack::PathChunk/3")]
+#[type_name("knack::PathChunk/4")]
 pub struct PathChunk {
     pub format: u32,
     pub index: u32,
@@ -83,7 +84,7 @@ pub mod fault {
 /// What the controller did this tick; published every tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Telemetry/3")]
+#[type_name("knack::Telemetry/4")]
 pub struct Telemetry {
     pub format: u32,
     /// [`fault`] bits.
@@ -103,6 +104,9 @@ pub struct Telemetry {
     pub path_id: u64,
     /// Fingerprint of the controller's robot (`ControlParams::fingerprint`).
     pub robot: u64,
+    /// The controller run: drawn when the controller process starts, never 0. A restarted
+    /// controller has another, so that no reader mixes two runs.
+    pub run: u64,
     pub position: [f32; 3],
     /// (w, x, y, z).
     pub orientation: [f32; 4],
@@ -124,7 +128,7 @@ pub struct Telemetry {
 /// checks it against its own before it sends anything.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RobotMessage/3")]
+#[type_name("knack::RobotMessage/4")]
 pub struct RobotMessage {
     pub format: u32,
     pub rate_hz: u32,
@@ -135,14 +139,70 @@ pub struct RobotMessage {
     pub reserved: u32,
 }
 
-/// Liveness of the host, published periodically.
+/// Liveness of the host, published periodically, with where the tool was last seen on the
+/// host's path: a restarted controller resumes from there instead of starting the path over.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Heartbeat/3")]
+#[type_name("knack::Heartbeat/4")]
 pub struct Heartbeat {
     pub format: u32,
-    pub reserved: u32,
+    /// The waypoint a resumed run goes on from ([`Telemetry::next_waypoint`]).
+    pub next: u32,
     pub sequence: u64,
+    /// The path the tool was last seen on (0: not seen yet, or done: nothing to resume).
+    pub path_id: u64,
+    /// The tool's last pose: position, metres, and orientation (w, x, y, z).
+    pub position: [f32; 3],
+    pub orientation: [f32; 4],
+    pub reserved: u32,
+}
+
+/// Where a restarted controller's robot is, and where along the path it goes on from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Resume {
+    pub path_id: u64,
+    pub at: Pose,
+    /// The waypoint to go on from.
+    pub next: u32,
+}
+
+impl Heartbeat {
+    /// A heartbeat that says the tool was last seen at `last` (none: nothing to resume).
+    pub fn new(sequence: u64, last: Option<&Telemetry>) -> Self {
+        let mut h = Self {
+            format: FORMAT,
+            sequence,
+            ..Self::default()
+        };
+        if let Some(t) = last.filter(|t| t.path_id != 0 && t.done == 0 && t.tick > 0) {
+            h.path_id = t.path_id;
+            h.next = t.next_waypoint();
+            h.position = t.position;
+            h.orientation = t.orientation;
+        }
+        h
+    }
+
+    /// Where to resume, if anywhere; a pose that no path could take is refused.
+    pub fn resume(&self) -> Result<Option<Resume>, WireError> {
+        check_format(self.format)?;
+        if self.path_id == 0 {
+            return Ok(None);
+        }
+        let [x, y, z] = self.position;
+        let [w, i, j, k] = self.orientation;
+        let position = Vec3::new(x, y, z);
+        let orientation = Quat::new_unchecked(nalgebra::Quaternion::new(w, i, j, k));
+        let orientation = checked_pose(&position, &orientation).map_err(WireError::Resume)?;
+        Ok(Some(Resume {
+            path_id: self.path_id,
+            at: Pose {
+                position,
+                orientation,
+            },
+            next: self.next,
+        }))
+    }
 }
 
 /// Why a message was rejected.
@@ -178,6 +238,8 @@ pub enum WireError {
         index: u32,
         chunks: u32,
     },
+    #[error("heartbeat: the tool's last pose is unusable: {0}")]
+    Resume(knack_core::PoseFault),
     #[error("path {path_id}: {got} waypoints, header says {total}")]
     Total {
         path_id: u64,
@@ -367,13 +429,30 @@ impl RobotMessage {
 }
 
 impl Telemetry {
+    /// The waypoint a run resumed from this sample goes on from: the end of the segment the
+    /// tool was on, or the destination of the transit it was in.
+    pub fn next_waypoint(&self) -> u32 {
+        if self.segment == 2 {
+            self.waypoint
+        } else {
+            self.waypoint.saturating_add(1)
+        }
+    }
+
     /// Telemetry for one tick of the core (`output`) or of an idle loop (`None`) of a controller
-    /// at `rate_hz` running the robot with fingerprint `robot`.
-    pub fn new(loop_tick: u64, rate_hz: u32, robot: u64, output: Option<&Output>) -> Self {
+    /// at `rate_hz` running the robot with fingerprint `robot`, in controller run `run`.
+    pub fn new(
+        loop_tick: u64,
+        rate_hz: u32,
+        robot: u64,
+        run: u64,
+        output: Option<&Output>,
+    ) -> Self {
         let mut t = Self {
             format: FORMAT,
             rate_hz,
             robot,
+            run,
             loop_tick,
             segment: 2,
             ..Self::default()

@@ -182,7 +182,7 @@ fn a_robot_round_trips_and_a_bad_one_is_rejected_with_its_reason() {
     use knack_core::ControlParams;
     use knack_shm::{RobotMessage, Telemetry};
     assert_eq!(std::mem::size_of::<RobotMessage>(), 72, "docs/wire.md");
-    assert_eq!(std::mem::size_of::<Telemetry>(), 128, "docs/wire.md");
+    assert_eq!(std::mem::size_of::<Telemetry>(), 136, "docs/wire.md");
     let mut robot = ControlParams {
         kp_linear: 1600.0,
         ..ControlParams::default()
@@ -207,4 +207,52 @@ fn a_robot_round_trips_and_a_bad_one_is_rejected_with_its_reason() {
             "body.mass"
         )))
     ));
+}
+
+#[test]
+fn a_heartbeat_says_where_to_resume_and_an_unusable_pose_is_refused() {
+    // Invariant: a heartbeat built from a running sample carries its pose exactly and the
+    // waypoint after the segment the tool was on (the destination itself in a transit); an
+    // idle, finished or pathless sample gives nothing to resume; a pose no path could take
+    // (NaN, beyond 1 km, a quaternion that is not unit) is refused, never used.
+    use knack_shm::{Heartbeat, Telemetry};
+    assert_eq!(std::mem::size_of::<Heartbeat>(), 56, "docs/wire.md");
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x5eed_4ea7);
+    for _ in 0..2_000 {
+        let mut t = Telemetry {
+            path_id: rng.random_range(1..=u64::MAX),
+            tick: rng.random_range(1..=u64::MAX),
+            waypoint: rng.random_range(0..16_384),
+            segment: rng.random_range(0..3),
+            position: [0; 3].map(|_| rng.random_range(-999.0..999.0)),
+            ..Telemetry::default()
+        };
+        let half = rng.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+        t.orientation = [half.cos(), 0.0, 0.0, half.sin()];
+        let r = Heartbeat::new(7, Some(&t)).resume().unwrap().unwrap();
+        assert_eq!(r.path_id, t.path_id);
+        let expected = if t.segment == 2 {
+            t.waypoint
+        } else {
+            t.waypoint + 1
+        };
+        assert_eq!(r.next, expected, "segment {}", t.segment);
+        assert_eq!(r.at.position.as_slice(), &t.position[..]);
+        for nothing in [
+            Telemetry { done: 1, ..t },
+            Telemetry { tick: 0, ..t },
+            Telemetry { path_id: 0, ..t },
+        ] {
+            assert_eq!(Heartbeat::new(7, Some(&nothing)).resume(), Ok(None));
+        }
+        let mut bad = Heartbeat::new(7, Some(&t));
+        match rng.random_range(0..3) {
+            0 => bad.position[rng.random_range(0..3)] = f32::NAN,
+            1 => bad.position[rng.random_range(0..3)] = 1_000.5,
+            _ => bad.orientation = bad.orientation.map(|c| c * 1.01),
+        }
+        assert!(bad.resume().is_err(), "{bad:?}");
+    }
+    assert_eq!(Heartbeat::new(1, None).resume(), Ok(None));
 }

@@ -13,7 +13,7 @@
 use anyhow::{ensure, Context, Result};
 use knack_core::{Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
 use knack_live::realtime::{now_ns, realtime_setup, RateClock};
-use knack_shm::{drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage, FORMAT};
+use knack_shm::{drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -72,14 +72,7 @@ fn main() -> Result<()> {
         refresh(&rules_out)?;
         refresh(&path_out)?;
         beat += 1;
-        send(
-            &beat_out,
-            Heartbeat {
-                format: FORMAT,
-                reserved: 0,
-                sequence: beat,
-            },
-        )?;
+        send(&beat_out, Heartbeat::new(beat, None))?;
         sequence += 1;
         let sent = now_ns();
         send(

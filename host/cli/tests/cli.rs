@@ -365,3 +365,55 @@ fn a_reader_that_goes_away_ends_a_command_quietly() {
         );
     }
 }
+
+#[test]
+fn a_set_generated_onto_a_mount_point_is_made_inside_it_and_replaced_whole() {
+    // Invariant: `generate --out DIR` where DIR is a mount point (a rename cannot move it, so
+    // the set is made inside it) replaces the set's four files, keeps the user's other files
+    // and leaves nothing hidden in DIR. The mount is a tmpfs in a private mount namespace
+    // (`unshare -rm`), so the test touches nothing outside its own folder.
+    let root = tempfile::tempdir().unwrap();
+    let mnt = root.path().join("mnt");
+    std::fs::create_dir(&mnt).unwrap();
+    let script = format!(
+        "set -e; mount -t tmpfs knack-test '{m}'; echo '{{\"old\": true}}' > '{m}/manifest.json'; \
+         echo mine > '{m}/notes.txt'; '{knack}' generate --family lshape --count 6 --demos-per-object 2 --seed 3 --out '{m}'; \
+         echo LISTING; ls -A '{m}'; echo FAMILY; grep -c '\"family\": \"lshape\"' '{m}/manifest.json'; cat '{m}/notes.txt'",
+        m = mnt.display(),
+        knack = env!("CARGO_BIN_EXE_knack"),
+    );
+    let out = Command::new("unshare")
+        .args(["-rm", "sh", "-c", &script])
+        .output()
+        .expect("run unshare (util-linux)");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let listing: Vec<&str> = text
+        .split("LISTING\n")
+        .nth(1)
+        .and_then(|t| t.split("FAMILY\n").next())
+        .unwrap_or_default()
+        .lines()
+        .collect();
+    assert_eq!(
+        listing,
+        [
+            "manifest.json",
+            "notes.txt",
+            "test.npz",
+            "train.npz",
+            "val.npz"
+        ],
+        "{text}"
+    );
+    assert!(text.ends_with("FAMILY\n1\nmine\n"), "{text}");
+    assert_eq!(
+        std::fs::read_dir(&mnt).unwrap().count(),
+        0,
+        "the mount was private"
+    );
+}

@@ -173,6 +173,12 @@ impl Watch {
         }
     }
 
+    /// Takes what is waiting: the newest sample, if any was ever seen.
+    fn rest(&mut self) -> Option<Telemetry> {
+        drain(&self.sub, |t| self.last = Some(t)).expect("receive");
+        self.last
+    }
+
     /// Waits for telemetry satisfying `ok`, returning it.
     fn until(&mut self, what: &str, ok: impl Fn(&Telemetry) -> bool) -> Telemetry {
         let started = Instant::now();
@@ -233,34 +239,84 @@ fn the_controller_keeps_the_last_rules_and_flags_the_host_lost_after_kill_9() {
     );
 }
 
+/// A controller killed mid-path and started again: the new run has another run id, takes the
+/// latest path and rules, and its robot goes on from where the tool was (within 2 mm, never
+/// from an earlier waypoint), not from the path's start. The host finishes the path and keeps
+/// the two runs apart: `run.csv` and `run.run2.csv`, each with its own rising time column.
 #[test]
-fn a_restarted_controller_picks_up_the_latest_path_and_rules() {
+fn a_restarted_controller_resumes_where_the_tool_was_and_the_host_keeps_the_runs_apart() {
     let s = Setup::new();
     let bus = bus_name("restart");
+    let out = s.file("run.csv");
     let mut first = controller(&bus, &[]);
     let mut watch = Watch::new(&bus);
-    let _host = s.host(
+    let mut host = s.host(
         &bus,
-        &["--update-after", "0.3", "--rules", &s.file("update.json")],
+        &[
+            "--update-after",
+            "0.3",
+            "--rules",
+            &s.file("update.json"),
+            "--out",
+            &out,
+        ],
     );
-    let before = watch.until("the update applied", |t| {
-        t.rule_sequence == 2 && t.path_id != 0
+    watch.until("the update applied, well along the path", |t| {
+        t.rule_sequence == 2 && t.path_id != 0 && t.waypoint > 150
     });
     // A crash: its shared memory stays behind for the next process to clean.
     first.kill9();
+    std::thread::sleep(Duration::from_millis(50));
+    let last = watch.rest().expect("telemetry of the first run");
     let mut second = controller(&bus, &[]);
-    let restarted = watch.until("the new controller running", |t| {
-        t.loop_tick > 0 && t.loop_tick < before.loop_tick
+    let resumed = watch.until("the new run on the path", |t| {
+        t.run != last.run && t.tick > 0
     });
-    let running = watch.until("the latest path and rules", |t| {
-        t.rule_sequence == 2
-            && t.path_id == before.path_id
-            && t.tick > 100
-            && t.loop_tick >= restarted.loop_tick
-    });
-    assert_eq!(running.faults & fault::NO_PATH, 0);
+    let moved = (0..3)
+        .map(|k| (resumed.position[k] - last.position[k]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    assert!(
+        moved < 0.002,
+        "the new run starts {moved} m from where the tool was"
+    );
+    assert!(
+        resumed.waypoint >= last.waypoint,
+        "{} < {}",
+        resumed.waypoint,
+        last.waypoint
+    );
+    assert_eq!((resumed.rule_sequence, resumed.path_id), (2, last.path_id));
+    let host_out = host.wait();
+    assert!(host_out.status.success(), "host: {}", host_out.status);
     let report = second.stop();
     assert_eq!(report["rules_applied"][0][1], 2, "{report}");
+    let times = |file: &str| -> Vec<(f64, [f64; 3])> {
+        let text = std::fs::read_to_string(file).expect("a run's file");
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<f64> = l.split(',').take(4).map(|x| x.parse().unwrap()).collect();
+                (v[0], [v[1], v[2], v[3]])
+            })
+            .collect()
+    };
+    let (one, two) = (times(&out), times(&s.file("run.run2.csv")));
+    for run in [&one, &two] {
+        assert!(run.len() > 100);
+        assert!(
+            run.windows(2).all(|w| w[1].0 > w[0].0),
+            "time rises within a run"
+        );
+    }
+    let gap = (0..3)
+        .map(|k| (two[0].1[k] - one[one.len() - 1].1[k]).powi(2))
+        .sum::<f64>();
+    assert!(
+        gap.sqrt() < 0.003,
+        "run 2 begins {} m from where run 1 ended",
+        gap.sqrt()
+    );
 }
 
 #[test]
@@ -542,43 +598,47 @@ fn processes_with(needle: &str) -> Vec<u32> {
 }
 
 #[test]
-fn sigterm_to_knack_demo_ends_its_controller() {
-    // Invariant: once `knack demo` has started its controller, a SIGTERM to the demo ends the
-    // controller too; the demo exits with an error saying it was interrupted.
-    let dir = tempfile::tempdir().expect("temp dir");
-    let demo = Command::new(KNACK)
-        .args(["demo", "--out"])
-        .arg(dir.path())
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("spawn knack demo");
-    let service = format!("--service demo-{}", demo.id());
-    let started = Instant::now();
-    while processes_with(&service).is_empty() {
+fn sigint_or_sigterm_to_knack_demo_ends_its_controller() {
+    // Invariant: once `knack demo` has started its controller, a SIGINT (Ctrl-C) or a SIGTERM
+    // to the demo ends the controller too; the demo exits with an error saying it was
+    // interrupted.
+    use nix::sys::signal::Signal;
+    for signal in [Signal::SIGINT, Signal::SIGTERM] {
+        let dir = tempfile::tempdir().expect("temp dir");
+        let demo = Command::new(KNACK)
+            .args(["demo", "--out"])
+            .arg(dir.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn knack demo");
+        let service = format!("--service demo-{}", demo.id());
+        let started = Instant::now();
+        while processes_with(&service).is_empty() {
+            assert!(
+                started.elapsed() < PATIENCE,
+                "the demo's controller never started"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        std::thread::sleep(Duration::from_millis(500));
+        let pid = nix::unistd::Pid::from_raw(demo.id() as i32);
+        nix::sys::signal::kill(pid, signal).expect("signal the demo");
+        let out = demo.wait_with_output().expect("wait for the demo");
+        let text = String::from_utf8_lossy(&out.stderr);
         assert!(
-            started.elapsed() < PATIENCE,
-            "the demo's controller never started"
+            !out.status.success() && text.contains("interrupted"),
+            "{signal}: {text}"
         );
-        std::thread::sleep(Duration::from_millis(20));
+        let started = Instant::now();
+        while !processes_with(&service).is_empty() && started.elapsed() < Duration::from_secs(5) {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert!(
+            processes_with(&service).is_empty(),
+            "{signal}: the controller outlived the demo"
+        );
     }
-    std::thread::sleep(Duration::from_millis(500));
-    let pid = nix::unistd::Pid::from_raw(demo.id() as i32);
-    nix::sys::signal::kill(pid, nix::sys::signal::Signal::SIGTERM).expect("SIGTERM");
-    let out = demo.wait_with_output().expect("wait for the demo");
-    let text = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && text.contains("interrupted"),
-        "{text}"
-    );
-    let started = Instant::now();
-    while !processes_with(&service).is_empty() && started.elapsed() < Duration::from_secs(5) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(
-        processes_with(&service).is_empty(),
-        "the controller outlived the demo"
-    );
 }
 
 #[test]

@@ -18,7 +18,7 @@ use crate::LiveError;
 use heapless::spsc::{Consumer, Queue};
 use knack_core::{ControlParams, Fnv64, RuleSet};
 use knack_shm::{
-    drain, fault, refresh, send, Bus, Heartbeat, PathAssembler, PathChunk, RobotMessage,
+    drain, fault, refresh, send, Bus, Heartbeat, PathAssembler, PathChunk, Resume, RobotMessage,
     RuleSetMessage, ShmError, Sub, Telemetry, WireError, PATH_CAPACITY,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -67,6 +67,21 @@ pub struct Report {
     /// Telemetry samples dropped because the publisher fell a whole queue behind.
     #[serde(default)]
     pub telemetry_dropped: u64,
+    /// This controller run's id, as telemetry carries it (hex).
+    #[serde(default)]
+    pub run: String,
+    /// Where this run resumed its first path, if it was restarted part-way along it.
+    #[serde(default)]
+    pub resumed: Option<Resumed>,
+}
+
+/// A restarted controller's resume point.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Resumed {
+    /// The waypoint it went on from.
+    pub next: u32,
+    /// Where the tool was, m.
+    pub position: [f32; 3],
 }
 
 /// The ports the loop uses.
@@ -90,11 +105,25 @@ struct HostWatch {
     timeout_ticks: u64,
     last: Option<u64>,
     lost_at: Option<u64>,
+    /// Where the host last saw the tool, from its newest heartbeat.
+    resume: Option<Resume>,
 }
 
 impl HostWatch {
-    fn update(&mut self, port: &Sub<Heartbeat>, loop_tick: u64) -> Result<bool, ShmError> {
-        drain(port, |_| self.last = Some(loop_tick))?;
+    /// Takes the heartbeats waiting: whether the host is lost, and a rejected one's error.
+    fn update(
+        &mut self,
+        port: &Sub<Heartbeat>,
+        loop_tick: u64,
+    ) -> Result<(bool, Option<WireError>), ShmError> {
+        let mut refused = None;
+        drain(port, |h| match h.resume() {
+            Ok(resume) => {
+                self.last = Some(loop_tick);
+                self.resume = resume;
+            }
+            Err(e) => refused = Some(e),
+        })?;
         let lost = self
             .last
             .is_none_or(|l| loop_tick.saturating_sub(l) > self.timeout_ticks);
@@ -102,7 +131,7 @@ impl HostWatch {
             (true, Some(_)) => self.lost_at.or(Some(loop_tick)),
             _ => None,
         };
-        Ok(lost)
+        Ok((lost, refused))
     }
 }
 
@@ -124,6 +153,9 @@ pub struct ControllerLoop {
     stalled_at: Option<u64>,
     /// The robot's fingerprint, which every telemetry sample carries.
     robot: u64,
+    /// This controller run's id, which every telemetry sample carries.
+    run: u64,
+    resumed: Option<Resumed>,
     /// Last, so that it is dropped after its ports: the last node of a bus cleans up.
     bus: Bus,
 }
@@ -149,6 +181,7 @@ impl ControllerLoop {
                 timeout_ticks: (settings.host_timeout.as_secs_f64() * rate) as u64,
                 last: None,
                 lost_at: None,
+                resume: None,
             },
             record,
             digest: Fnv64::new(),
@@ -160,6 +193,8 @@ impl ControllerLoop {
             latency_us: Vec::with_capacity(LOG),
             stalled_at: None,
             robot: settings.params.fingerprint(),
+            run: run_id(),
+            resumed: None,
         })
     }
 
@@ -209,15 +244,20 @@ impl ControllerLoop {
     pub fn tick(&mut self, overran: bool) -> Result<Telemetry, LiveError> {
         let rules = self.take_rules()?;
         let path = self.take_path()?;
+        // Heartbeats before the path is applied: one waiting in the bus's history says where a
+        // restarted controller's robot is.
+        let (lost, refused) = self.host.update(&self.ports.heartbeat, self.loop_tick)?;
+        if refused.is_some() {
+            self.reject(1, refused);
+        }
         let took = self.apply(rules, path)?;
         self.log(&took);
-        let lost = self.host.update(&self.ports.heartbeat, self.loop_tick)?;
         let output = self.running.step();
         if let Some(o) = &output {
             self.digest.write_output(o);
         }
         let rate = self.settings.params.rate_hz;
-        let mut t = Telemetry::new(self.loop_tick, rate, self.robot, output.as_ref());
+        let mut t = Telemetry::new(self.loop_tick, rate, self.robot, self.run, output.as_ref());
         t.rule_sequence = self.running.rule_sequence();
         t.path_id = self.running.path_id();
         t.rejected = self.rejected;
@@ -238,9 +278,15 @@ impl ControllerLoop {
         path: Option<u64>,
     ) -> Result<Took, LiveError> {
         let sent = rules.as_ref().map(|r| r.2);
+        let resume = self
+            .host
+            .resume
+            .filter(|r| Some(r.path_id) == path && self.running.idle())
+            .map(|r| (r.at, r.next));
         let arrivals = Arrivals {
             rules: rules.map(|(sequence, set, _)| (sequence, set)),
             path: path.map(|id| (id, self.paths.completed_mut())),
+            resume,
         };
         let took = self.running.apply(arrivals)?;
         if let Some(sent) = sent {
@@ -258,6 +304,13 @@ impl ControllerLoop {
         }
         if let Some(id) = took.path {
             keep(&mut self.paths_applied, (took.tick, id));
+        }
+        if let Some((at, next)) = took.resumed {
+            let p = at.position;
+            self.resumed = Some(Resumed {
+                next,
+                position: [p.x, p.y, p.z],
+            });
         }
         self.record.took(took, self.running.rules(), &self.digest);
     }
@@ -284,6 +337,8 @@ impl ControllerLoop {
             digest: format!("{:#018x}", self.digest.finish()),
             record_cut_short: self.record.cut_short(),
             telemetry_dropped: 0,
+            run: format!("{:016x}", self.run),
+            resumed: self.resumed,
         };
         (report, self.record)
     }
@@ -382,6 +437,14 @@ fn publish(
         }
         std::thread::sleep(PUBLISH_POLL);
     }
+}
+
+/// An id for this controller run: the clock and the process id mixed, never 0.
+fn run_id() -> u64 {
+    let mut h = Fnv64::new();
+    h.write(&now_ns().to_le_bytes());
+    h.write(&std::process::id().to_le_bytes());
+    h.finish().max(1)
 }
 
 /// Appends while there is room: the loop never reallocates (a report lists the first [`LOG`]).

@@ -8,7 +8,6 @@ use knack_core::{ControlParams, RuleSet, Waypoint};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_shm::{
     drain, refresh, send, Bus, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Sub, Telemetry,
-    FORMAT,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -40,6 +39,14 @@ pub struct Fed {
     pub done: bool,
     /// Telemetry stopped for [`CONTROLLER_SILENCE`] after it had started.
     pub controller_lost: bool,
+}
+
+impl Fed {
+    /// The telemetry split by controller run, in order: a controller restarted mid-path gives
+    /// two runs, whose ticks and times each start again.
+    pub fn runs(&self) -> Vec<&[Telemetry]> {
+        self.telemetry.chunk_by(|a, b| a.run == b.run).collect()
+    }
 }
 
 const HEARTBEAT_PERIOD: Duration = Duration::from_millis(20);
@@ -78,7 +85,10 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         pending.push((sequence, sent));
         send(&rules_out, RuleSetMessage::new(sequence, rules, sent))
     };
-    send(&heartbeat_out, heartbeat(beat))?;
+    // The tool's last telemetry on our path: each heartbeat carries it, so that a restarted
+    // controller resumes from there.
+    let mut last: Option<Telemetry> = None;
+    send(&heartbeat_out, Heartbeat::new(beat, None))?;
     publish(1, &feed.rules, &mut fed, &mut pending)?;
     for chunk in PathChunk::split(fed.path_id, &feed.path) {
         send(&path_out, chunk)?;
@@ -91,7 +101,7 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         refresh(&path_out)?;
         if Instant::now() >= next_beat {
             beat += 1;
-            send(&heartbeat_out, heartbeat(beat))?;
+            send(&heartbeat_out, Heartbeat::new(beat, last.as_ref()))?;
             next_beat += HEARTBEAT_PERIOD;
         }
         if let Some((_, rules)) = update.take_if(|(after, _)| started.elapsed() >= *after) {
@@ -101,6 +111,17 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
         let mut other_robot = false;
         drain(&telemetry_in, |t| {
             other_robot |= t.robot != fingerprint;
+            if fed.telemetry.last().is_some_and(|l| l.run != t.run) {
+                eprintln!(
+                    "host: the controller on bus {} restarted (run {:016x}); it goes on from waypoint {} of the path",
+                    feed.service,
+                    t.run,
+                    last.map_or(0, |l| l.next_waypoint())
+                );
+            }
+            if t.path_id == fed.path_id && t.tick > 0 {
+                last = Some(t);
+            }
             pending.retain(|&(sequence, sent)| {
                 if t.rule_sequence == sequence {
                     let rtt = now_ns().saturating_sub(sent) as f64 / 1000.0;
@@ -197,16 +218,8 @@ fn same_robot(
     }
 }
 
-fn heartbeat(sequence: u64) -> Heartbeat {
-    Heartbeat {
-        format: FORMAT,
-        reserved: 0,
-        sequence,
-    }
-}
-
-/// The telemetry of a run (from its path's first tick) as a trajectory CSV: each sample's time
-/// is its core tick over the rate the controller reports.
+/// The telemetry of one controller run (one of [`Fed::runs`], from its path's first tick) as
+/// a trajectory CSV: each sample's time is its core tick over the rate the controller reports.
 pub fn write_telemetry(w: &mut dyn std::io::Write, telemetry: &[Telemetry]) -> std::io::Result<()> {
     let rate = telemetry
         .iter()

@@ -12,7 +12,7 @@
 
 use crate::running::{Arrivals, Running, Took};
 use crate::HostPath;
-use knack_core::{ControlParams, Fnv64, Output, Rule, RuleSet, Waypoint};
+use knack_core::{ControlParams, Fnv64, Output, Pose, Rule, RuleSet, Waypoint};
 use knack_formats::{output, read_json, FileError};
 use knack_shm::{PathChunk, PATH_CAPACITY};
 use serde::{Deserialize, Serialize};
@@ -38,6 +38,7 @@ enum Event {
         tick: u64,
         id: u64,
         chunks: Range<usize>,
+        resumed: Option<(Pose, u32)>,
     },
 }
 
@@ -123,6 +124,7 @@ impl Recorder {
                 tick: took.tick,
                 id,
                 chunks: self.committed..self.chunks.len(),
+                resumed: took.resumed,
             });
             self.committed = self.chunks.len();
         }
@@ -153,10 +155,16 @@ impl Recorder {
                     sequence: *sequence,
                     rules: rules.rules().to_vec(),
                 }),
-                Event::Path { tick, id, chunks } => Applied::Path(PathApplied {
+                Event::Path {
+                    tick,
+                    id,
+                    chunks,
+                    resumed,
+                } => Applied::Path(PathApplied {
                     tick: *tick,
                     id: *id,
                     waypoints: waypoints(self.chunks.get(chunks.clone()).unwrap_or_default()),
+                    resume: resumed.map(|(at, next)| ResumeAt { at, next }),
                 }),
             })
             .collect();
@@ -170,6 +178,16 @@ impl Recorder {
             events,
         }
     }
+}
+
+/// A recorded resume pose, checked as the wire checks it.
+fn resumed_pose(at: &Pose) -> Result<Pose, String> {
+    knack_core::checked_pose(&at.position, &at.orientation)
+        .map(|orientation| Pose {
+            position: at.position,
+            orientation,
+        })
+        .map_err(|e| format!("resume: {e}"))
 }
 
 /// The waypoints of `chunks` as they came off the wire (codes checked, numbers not).
@@ -196,6 +214,16 @@ pub struct PathApplied {
     pub id: u64,
     /// As received: quaternions not yet renormalised (the path does that, here as live).
     pub waypoints: Vec<Waypoint>,
+    /// The controller was restarted: its robot was at `at` and went on from waypoint `next`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub resume: Option<ResumeAt>,
+}
+
+/// Where a restarted controller's robot was, and the waypoint it went on from.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ResumeAt {
+    pub at: Pose,
+    pub next: u32,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -352,12 +380,23 @@ impl RecordFile {
                         for w in &p.waypoints {
                             spare.push(*w).map_err(|e| bad(index, e.to_string()))?;
                         }
-                        Some((p.id, &mut spare))
+                        Some((index, p.id, p.resume))
                     }
                     None => None,
                 };
+                let resume = match path.and_then(|(index, _, r)| Some((index, r?))) {
+                    Some((index, r)) => {
+                        Some((resumed_pose(&r.at).map_err(|e| bad(index, e))?, r.next))
+                    }
+                    None => None,
+                };
+                let path = path.map(|(_, id, _)| (id, &mut spare));
                 running
-                    .apply(Arrivals { rules, path })
+                    .apply(Arrivals {
+                        rules,
+                        path,
+                        resume,
+                    })
                     .map_err(|e| bad(first, e.to_string()))?;
             }
             if let Some(o) = running.step() {

@@ -4,10 +4,10 @@
 //! says arrived, so the two cannot disagree.
 
 use crate::HostPath;
-use knack_core::{ControlParams, Controller, Output, ParamError, RuleSet};
+use knack_core::{ControlParams, Controller, Output, ParamError, Pose, RuleSet};
 
 /// The rules and the path in force, and the core controller (made when the first path
-/// arrives, at rest on its first waypoint).
+/// arrives: at rest on its first waypoint, or where a restarted controller's robot is).
 pub struct Running {
     params: ControlParams,
     rules: RuleSet,
@@ -25,10 +25,13 @@ pub struct Arrivals<'a> {
     pub rules: Option<(u64, RuleSet)>,
     /// A complete path and its id.
     pub path: Option<(u64, &'a mut Box<HostPath>)>,
+    /// Where the robot is and the waypoint it goes on from, if this controller was restarted
+    /// part-way along the path that arrives: used when that path makes the core controller.
+    pub resume: Option<(Pose, u32)>,
 }
 
 /// What took effect at a tick boundary.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Took {
     /// The core tick at whose start it took effect (0 before the first path).
     pub tick: u64,
@@ -36,6 +39,8 @@ pub struct Took {
     pub rules: Option<u64>,
     /// The id of the path that took effect.
     pub path: Option<u64>,
+    /// The resume point the core controller was made with.
+    pub resumed: Option<(Pose, u32)>,
 }
 
 impl Running {
@@ -68,7 +73,11 @@ impl Running {
             self.path_id = id;
             took.path = Some(id);
             if self.controller.is_none() {
-                self.controller = Some(Controller::at_start(self.params, &self.path)?);
+                self.controller = Some(match arrived.resume {
+                    Some((at, next)) => Controller::resume(self.params, &self.path, at, next)?,
+                    None => Controller::at_start(self.params, &self.path)?,
+                });
+                took.resumed = arrived.resume;
             }
         }
         Ok(took)

@@ -7,7 +7,7 @@ use knack_core::{
 };
 use knack_live::controller::{ControllerLoop, Settings, TelemetryQueue};
 use knack_live::record::Recorder;
-use knack_shm::{send, Bus, Heartbeat, PathChunk, RuleSetMessage, FORMAT};
+use knack_shm::{send, Bus, Heartbeat, PathChunk, RuleSetMessage};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -97,15 +97,7 @@ fn host(service: String, go: Arc<AtomicBool>, done: Arc<AtomicBool>) {
     let mut beat = 0;
     while !done.load(Ordering::Relaxed) {
         beat += 1;
-        send(
-            &beat_out,
-            Heartbeat {
-                format: FORMAT,
-                reserved: 0,
-                sequence: beat,
-            },
-        )
-        .unwrap();
+        send(&beat_out, Heartbeat::new(beat, None)).unwrap();
         if go.load(Ordering::Relaxed) && !sent_second {
             send(&rules_out, RuleSetMessage::new(2, &rules(0.5), 0)).unwrap();
             for c in PathChunk::split(22, &path(0.1)) {

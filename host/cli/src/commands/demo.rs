@@ -158,7 +158,7 @@ pub fn run(args: Args) -> Result<()> {
     let nominal = simulate_all(&*tagged, &RuleSet::empty(), params, None)?;
     let fidelity = Fidelity::of(&live, &ground, params.nominal_speed());
     output::write_to(&out.join("window_live.csv"), |w| {
-        host::write_telemetry(w, &fed.telemetry)
+        host::write_telemetry(w, fed.runs().first().copied().unwrap_or(&[]))
     })?;
     plot::speed_and_tilt(
         &out.join("transfer.png"),

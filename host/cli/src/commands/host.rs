@@ -35,7 +35,8 @@ pub struct Args {
     /// Rules JSON published at `--update-after`.
     #[arg(long, requires = "update_after", value_name = "RULES.json")]
     rules: Option<PathBuf>,
-    /// Telemetry of the run as a trajectory CSV (`-`: standard output) [default: none].
+    /// Telemetry of the run as a trajectory CSV (`-`: standard output) [default: none]. A
+    /// controller restarted mid-path is another run: run k (from 2) goes to FILE.runK.csv.
     #[arg(long, value_name = "LIVE.csv")]
     out: Option<PathBuf>,
     /// Give up after this long, seconds.
@@ -70,8 +71,8 @@ pub fn run(args: Args) -> Result<()> {
     };
     let stop = crate::stop_on_signals()?;
     let fed = host::run(&feed, &stop)?;
-    if let Some(destination) = &destination {
-        output::write_with(destination, |w| host::write_telemetry(w, &fed.telemetry))?;
+    if let (Some(destination), Some(file)) = (&destination, &args.out) {
+        write_runs(destination, file, &fed)?;
     }
     let trips: Vec<String> = fed
         .round_trips
@@ -96,4 +97,41 @@ pub fn run(args: Args) -> Result<()> {
     );
     anyhow::ensure!(fed.done, "the controller did not finish the path");
     Ok(())
+}
+
+/// Writes each controller run's telemetry to a file of its own: the first to `file`, run k to
+/// `STEM.runK.EXT` beside it (standard output and /dev/null take the first only), so that no
+/// file mixes two runs.
+fn write_runs(first: &Destination, file: &std::path::Path, fed: &host::Fed) -> Result<()> {
+    let runs = fed.runs();
+    output::write_with(first, |w| {
+        host::write_telemetry(w, runs.first().copied().unwrap_or(&[]))
+    })?;
+    for (k, run) in runs.iter().enumerate().skip(1) {
+        let n = k + 1;
+        if !matches!(first, Destination::File(_)) {
+            eprintln!("host: run {n} (the restarted controller) not written: --out is not a file");
+            continue;
+        }
+        let name = run_file(file, n);
+        output::write_with(&Destination::of(&name)?, |w| host::write_telemetry(w, run))?;
+        eprintln!(
+            "host: run {n} (the restarted controller) written to {}",
+            name.display()
+        );
+    }
+    Ok(())
+}
+
+/// `dir/STEM.runK.EXT` for `dir/STEM.EXT`.
+fn run_file(file: &std::path::Path, k: usize) -> PathBuf {
+    let stem = file
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match file.extension() {
+        Some(ext) => format!("{stem}.run{k}.{}", ext.to_string_lossy()),
+        None => format!("{stem}.run{k}"),
+    };
+    file.with_file_name(name)
 }
