@@ -1,8 +1,8 @@
 //! The wire decoders, fed messages whose every field is drawn from the input (any bit pattern a
 //! hostile or broken publisher can leave in shared memory): rule sets, path chunks in any order
-//! and count, robots, telemetry and heartbeats with a resume point. Each is decoded or refused; a decoded rule set or robot
-//! passes the core's checks and encodes back to the same value; a completed path holds only
-//! waypoints that passed validation and no more than its capacity.
+//! and count, robots, telemetry and heartbeats with a resume point. Each is decoded or refused;
+//! a decoded rule set or robot passes the core's checks and encodes back to the same value; a
+//! completed path holds only waypoints that passed validation and no more than its capacity.
 #![no_main]
 use arbitrary::{Result, Unstructured};
 use knack_shm::{
