@@ -110,6 +110,9 @@ $knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test 
 train/.venv/bin/python -m knack_train.compare "$smoke/model/smoke.metrics.json" "$smoke/rust.json"
 echo "smoke: 1 passed, 0 failed"
 
+stage "MaskPlanner / PaintNet import against scipy's Euler conversion (a reader knack did not write)"
+train/.venv/bin/python -m knack_train.check_maskplanner --knack "$knack"
+
 stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
 $knack demo --out "$smoke/demo"
 for f in demo_lshape.csv window_path.csv window_live.csv record.json transfer.png demonstration.png; do

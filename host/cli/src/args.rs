@@ -114,7 +114,7 @@ pub struct DemonstrationArgs {
     /// own trajectory CSV qualifies.
     #[arg(long, value_name = "TRAJ.csv")]
     pub demo: PathBuf,
-    /// The demonstration's workpiece mesh (.obj or .stl, metres).
+    /// The demonstration's workpiece mesh (.obj, .stl or .ply, metres).
     #[arg(long, value_name = "PART.obj")]
     pub demo_cad: PathBuf,
     #[command(flatten)]

@@ -417,3 +417,101 @@ fn a_set_generated_onto_a_mount_point_is_made_inside_it_and_replaced_whole() {
         "the mount was private"
     );
 }
+
+/// A PaintNet object folder as the data set lays it out: `NAME.obj` in millimetres, its
+/// normalised copy `NAME_norm.obj`, and `trajectory.txt` with PaintNet's header line: an L of
+/// two 100 mm legs at 1 mm spacing, 150 mm above a 300 × 300 mm plate, spraying down.
+fn paintnet_object(dir: &Path) -> std::path::PathBuf {
+    let object = dir.join("cuboid_0007");
+    std::fs::create_dir_all(&object).unwrap();
+    let plate = "v 0 0 0\nv 300 0 0\nv 300 300 0\nv 0 300 0\nf 1 2 3\nf 1 3 4\n";
+    std::fs::write(object.join("cuboid_0007.obj"), plate).unwrap();
+    std::fs::write(
+        object.join("cuboid_0007_norm.obj"),
+        "v 0 0 0\nv 1 0 0\nv 1 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let mut rows = vec!["X;Y;Z;A;B;C;strokeId".to_string()];
+    for i in 0..=100 {
+        rows.push(format!("{};50;150;0;90;0;0", 50 + i));
+    }
+    for i in 1..=100 {
+        rows.push(format!("150;{};150;0;90;0;0", 50 + i));
+    }
+    std::fs::write(object.join("trajectory.txt"), rows.join("\n") + "\n").unwrap();
+    object
+}
+
+#[test]
+fn a_paintnet_object_folder_imports_as_a_part_in_metres_and_segmented() {
+    // Invariant: `import-maskplanner DIR` reads PaintNet's layout as it is (header line, the
+    // object's mesh beside its `_norm` copy), writes part.obj in metres and path.csv; with
+    // `--segment` every waypoint is tagged and the L's bend is a corner. A folder with two
+    // candidate meshes, or without its trajectory, is refused by name and nothing is written.
+    let dir = tempfile::tempdir().unwrap();
+    let object = paintnet_object(dir.path());
+    let part = dir.path().join("part");
+    let out = knack(&[
+        "import-maskplanner",
+        object.to_str().unwrap(),
+        "--out",
+        part.to_str().unwrap(),
+        "--segment",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mesh = knack_formats::read_mesh(&part.join("part.obj")).unwrap();
+    let reach = mesh
+        .vertices
+        .iter()
+        .flatten()
+        .fold(0.0f64, |m, c| m.max(c.abs()));
+    assert!((reach - 0.3).abs() < 1e-6, "the plate in metres: {reach}");
+    let path = std::fs::read_to_string(part.join("path.csv")).unwrap();
+    let mut lines = path.lines();
+    assert_eq!(lines.next(), Some("x,y,z,qw,qx,qy,qz,stroke,segment"));
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(String::from).collect())
+        .collect();
+    assert!(rows.len() >= 100, "{} rows", rows.len());
+    let corner = |x: f64, y: f64| {
+        rows.iter().any(|r| {
+            let (rx, ry): (f64, f64) = (r[0].parse().unwrap(), r[1].parse().unwrap());
+            (rx - x).abs() < 0.003 && (ry - y).abs() < 0.003 && r[8] == "corner"
+        })
+    };
+    assert!(corner(0.15, 0.05), "the bend is a corner");
+    assert!(!corner(0.07, 0.05), "the first leg's middle is straight");
+    let z: f64 = rows[0][2].parse().unwrap();
+    assert!((z - 0.15).abs() < 1e-6, "positions in metres: {z}");
+
+    std::fs::write(object.join("spare.stl"), "solid x\nendsolid x\n").unwrap();
+    let again = dir.path().join("again");
+    let out = knack(&[
+        "import-maskplanner",
+        object.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && text.contains("more than one mesh") && text.contains("spare.stl"),
+        "{text}"
+    );
+    std::fs::remove_file(object.join("trajectory.txt")).unwrap();
+    let out = knack(&[
+        "import-maskplanner",
+        object.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && text.contains("trajectory.txt"),
+        "{text}"
+    );
+    assert!(!again.exists(), "nothing written");
+}

@@ -22,7 +22,7 @@ pub mod text;
 pub mod trajectory_csv;
 
 pub use json::read_json;
-pub use mesh::{read_mesh, write_obj, Mesh};
+pub use mesh::{read_mesh, read_mesh_scaled, write_obj, Mesh};
 pub use output::{Destination, Staged};
 pub use path_csv::{read_path_csv, PlannedWaypoint, PATH_COLUMNS};
 pub use robot::{describe_robot, read_robot, robot_to_toml};

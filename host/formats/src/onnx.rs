@@ -72,7 +72,9 @@ pub fn read_model_file(bytes: &[u8]) -> Result<ModelFile, String> {
 }
 
 /// `unstamped` with its checksum entry appended (what the trainer's `knack_train.stamp` does).
-pub fn stamped(unstamped: &[u8]) -> Vec<u8> {
+pub fn stamped(unstamped: &[u8]) -> Result<Vec<u8>, String> {
+    // Bytes that do not parse to their end would swallow the stamp into their last field.
+    top_level_fields(unstamped)?;
     let string = |number: u8, text: &[u8], out: &mut Vec<u8>| {
         out.push((number << 3) | 2);
         out.push(text.len() as u8);
@@ -83,7 +85,7 @@ pub fn stamped(unstamped: &[u8]) -> Vec<u8> {
     string(2, sha256_hex(unstamped).as_bytes(), &mut body);
     let mut out = unstamped.to_vec();
     string(METADATA_FIELD as u8, &body, &mut out);
-    out
+    Ok(out)
 }
 
 /// `stamped` without its checksum entry, if it ends in one (valid or not).
@@ -242,7 +244,7 @@ mod tests {
         let body = unstamped();
         let sum = sha256_hex(&body);
         let out = [body.clone(), entry(CHECKSUM_KEY, &sum)].concat();
-        assert_eq!(super::stamped(&body), out);
+        assert_eq!(super::stamped(&body), Ok(out.clone()));
         assert_eq!(super::unstamped(&out), Some(&body[..]));
         out
     }
@@ -286,7 +288,10 @@ mod tests {
         }
         let late = [stamped(), entry("late", "y")].concat();
         assert!(read_model_file(&late).unwrap_err().contains("last field"));
-        let twice = super::stamped(&[unstamped(), entry("format", "z")].concat());
+        let twice = super::stamped(&[unstamped(), entry("format", "z")].concat()).unwrap();
         assert!(read_model_file(&twice).unwrap_err().contains("twice"));
+        // A last field cut short would swallow a stamp (the fuzzer's find): refused, not stamped.
+        let cut = [unstamped(), vec![0x42, 0x02, 0xee]].concat();
+        assert!(super::stamped(&cut).is_err());
     }
 }

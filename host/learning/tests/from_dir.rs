@@ -28,12 +28,31 @@ fn write_stl(file: &Path, mesh: &Mesh) {
     std::fs::write(file, text).unwrap();
 }
 
+/// An ASCII PLY of `mesh`, as MeshLab and Blender export it (with vertex normals).
+fn write_ply(file: &Path, mesh: &Mesh) {
+    let mut text = format!(
+        "ply\nformat ascii 1.0\nelement vertex {}\nproperty float x\nproperty float y\n\
+         property float z\nproperty float nx\nproperty float ny\nproperty float nz\n\
+         element face {}\nproperty list uchar int vertex_indices\nend_header\n",
+        mesh.vertices.len(),
+        mesh.triangles.len()
+    );
+    for [x, y, z] in &mesh.vertices {
+        text += &format!("{x} {y} {z} 0 0 1\n");
+    }
+    for [a, b, c] in &mesh.triangles {
+        text += &format!("3 {a} {b} {c}\n");
+    }
+    std::fs::write(file, text).unwrap();
+}
+
 /// Writes a part of `family` as `mesh` and `path` (planned, or with its true classes).
 fn write_part(family: Family, seed: u64, mesh: &Path, path: &Path, with_classes: bool) {
     let part = workpiece(family, seed);
     std::fs::create_dir_all(mesh.parent().unwrap()).unwrap();
     match mesh.extension().and_then(|e| e.to_str()) {
         Some("stl") => write_stl(mesh, &part.mesh),
+        Some("ply") => write_ply(mesh, &part.mesh),
         _ => write_obj(mesh, &part.mesh).unwrap(),
     }
     let planned = part.path();
@@ -76,7 +95,7 @@ fn parts_folder(dir: &Path) {
     write_part(
         Family::Tshape,
         4,
-        &d.join("part.obj"),
+        &d.join("part.ply"),
         &d.join("path.csv"),
         false,
     );
@@ -179,7 +198,7 @@ fn a_folder_of_parts_makes_the_same_files_on_one_and_two_threads() {
             "a_lshape.obj",
             "b_window/part.obj",
             "c_ushape.stl",
-            "d_tshape/part.obj"
+            "d_tshape/part.ply"
         ]
     );
     for p in listed {

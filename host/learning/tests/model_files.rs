@@ -47,7 +47,7 @@ fn unusable_model_files_are_refused_with_a_reason() {
         .expect("the format string in the metadata");
     let mut other = good.clone();
     *other.get_mut(at + format.len() - 1).unwrap() = b'9';
-    let other = onnx::stamped(onnx::unstamped(&other).expect("a stamped model"));
+    let other = onnx::stamped(onnx::unstamped(&other).expect("a stamped model")).expect("stamps");
     let (_, text) = refused(dir.path(), "other_format.onnx", &other);
     assert!(
         text.contains("incompatible model") && text.contains("this build reads"),

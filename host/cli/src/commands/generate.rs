@@ -16,8 +16,8 @@ pub struct Args {
     /// Workpiece family: lshape, window, ushape, tshape or freeform.
     #[arg(long)]
     family: Option<Family>,
-    /// Folder of your own parts: NAME.obj or NAME.stl with its path NAME.csv beside it, or
-    /// subfolders NAME/ holding part.obj or part.stl and path.csv. Object i is part i mod parts.
+    /// Folder of your own parts: NAME.obj, NAME.stl or NAME.ply with its path NAME.csv beside it, or
+    /// subfolders NAME/ holding part.obj, part.stl or part.ply and path.csv. Object i is part i mod parts.
     #[arg(long, value_name = "DIR")]
     from: Option<PathBuf>,
     /// Unit of --from's path positions: m or mm [default: m; a path over 50 m across or beyond

@@ -18,7 +18,7 @@ pub struct Args {
     /// quaternion w-first); knack's own trajectory CSV qualifies.
     #[arg(long, value_name = "TRAJ.csv")]
     traj: PathBuf,
-    /// The demonstration's workpiece mesh (.obj or .stl, metres).
+    /// The demonstration's workpiece mesh (.obj, .stl or .ply, metres).
     #[arg(long, value_name = "PART.obj")]
     cad: PathBuf,
     /// The robot the demonstration ran on: its nominal speed is the pace the demonstration is

@@ -30,7 +30,7 @@ pub struct Args {
     /// The robot that ran the demonstration and runs the new path.
     #[command(flatten)]
     robot: RobotArg,
-    /// The new workpiece's mesh (.obj or .stl). Read and checked; today's rules depend on the
+    /// The new workpiece's mesh (.obj, .stl or .ply). Read and checked; today's rules depend on the
     /// segment class alone, so it does not change the result.
     #[arg(long, value_name = "NEW.obj")]
     cad: Option<PathBuf>,

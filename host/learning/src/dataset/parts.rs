@@ -1,7 +1,7 @@
 //! A data set on the user's own parts (`knack generate --from DIR`).
 //!
-//! DIR holds the parts, each one either as a file pair `NAME.obj` (or `NAME.stl`) with its path
-//! `NAME.csv` beside it, or as a subfolder `NAME/` holding `part.obj` (or `part.stl`) and
+//! DIR holds the parts, each one either as a file pair `NAME.obj` (or `.stl`, `.ply`) with its path
+//! `NAME.csv` beside it, or as a subfolder `NAME/` holding `part.obj` (or `.stl`, `.ply`) and
 //! `path.csv`, as `knack workpiece --out DIR/NAME` writes it. Other files are left alone, and
 //! so are names that start with a dot. Parts are taken in the byte order of their names.
 //!
@@ -95,7 +95,7 @@ fn part_files(folder: &Path) -> Result<Vec<PartFiles>, FileError> {
             _ => continue,
         };
         match ext.as_str() {
-            "obj" | "stl" => add_file(&mut meshes, stem, entry, "mesh")?,
+            "obj" | "stl" | "ply" => add_file(&mut meshes, stem, entry, "mesh")?,
             "csv" => add_file(&mut paths, stem, entry, "path")?,
             _ => {}
         }
@@ -106,8 +106,8 @@ fn part_files(folder: &Path) -> Result<Vec<PartFiles>, FileError> {
     if found.is_empty() {
         return Err(FileError::unusable(
             folder,
-            "holds no parts: expected NAME.obj or NAME.stl with its path NAME.csv beside it, \
-             or a subfolder NAME/ with part.obj or part.stl and path.csv",
+            "holds no parts: expected NAME.obj, NAME.stl or NAME.ply with its path NAME.csv \
+             beside it, or a subfolder NAME/ with part.obj, part.stl or part.ply and path.csv",
         ));
     }
     Ok(found.into_values().collect())
@@ -176,35 +176,36 @@ fn paired(
         out.push(PartFiles { name, mesh, path });
     }
     if let Some((name, path)) = paths.into_iter().next() {
-        let expected = format!("{name}.obj or {name}.stl");
+        let expected = format!("{name}.obj, {name}.stl or {name}.ply");
         return Err(without_mesh(&path, &expected));
     }
     Ok(out)
 }
 
-/// A part as `knack workpiece --out` writes it: `part.obj` or `part.stl`, and `path.csv`.
+/// A part as `knack workpiece --out` writes it: `part.obj` (or `part.stl`, `part.ply`), and
+/// `path.csv`.
 fn subfolder_part(name: String, dir: &Path) -> Result<PartFiles, FileError> {
-    let [obj, stl, path] = ["part.obj", "part.stl", "path.csv"].map(|f| dir.join(f));
-    let mesh = match (obj.is_file(), stl.is_file()) {
-        (true, true) => {
-            let what = format!(
-                "a second mesh for part {name:?} ({} is one): keep one",
-                obj.display()
-            );
-            return Err(FileError::unusable(&stl, what));
-        }
-        (true, false) => Some(obj),
-        (false, true) => Some(stl),
-        (false, false) => None,
-    };
+    let path = dir.join("path.csv");
+    let mut meshes = ["part.obj", "part.stl", "part.ply"]
+        .map(|f| dir.join(f))
+        .into_iter()
+        .filter(|m| m.is_file());
+    let mesh = meshes.next();
+    if let (Some(one), Some(second)) = (&mesh, meshes.next()) {
+        let what = format!(
+            "a second mesh for part {name:?} ({} is one): keep one",
+            one.display()
+        );
+        return Err(FileError::unusable(&second, what));
+    }
     match (mesh, path.is_file()) {
         (Some(mesh), true) => Ok(PartFiles { name, mesh, path }),
         (Some(mesh), false) => Err(without_path(&mesh, &path)),
-        (None, true) => Err(without_mesh(&path, "part.obj or part.stl")),
+        (None, true) => Err(without_mesh(&path, "part.obj, part.stl or part.ply")),
         (None, false) => Err(FileError::unusable(
             dir,
-            "a subfolder of parts must hold a part: part.obj or part.stl, and path.csv \
-             (as knack workpiece --out writes them)",
+            "a subfolder of parts must hold a part: part.obj, part.stl or part.ply, and \
+             path.csv (as knack workpiece --out writes them)",
         )),
     }
 }
