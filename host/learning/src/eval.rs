@@ -1,5 +1,6 @@
 //! `knack eval`: a model on a dataset split, scored as the trainer scores it.
 
+use crate::corners::{by_shape, sharpest, CornerBin};
 use crate::dataset::SplitData;
 use crate::infer::{ModelError, RuleModel};
 use crate::labels::NONE;
@@ -23,6 +24,8 @@ pub struct Evaluation {
     pub metrics: Metrics,
     /// Every active rule's predicted value against its true one.
     pub predictions: Vec<Prediction>,
+    /// The network's value MAE of corner rules, by each demonstration's sharpest corner.
+    pub corners: Vec<CornerBin>,
 }
 
 /// Scores `model` on `data`; `progress` hears of each sample done. The CAD branch runs once
@@ -49,6 +52,10 @@ pub fn evaluate(
         confidence.push(inferred.confidence);
         progress(1);
     }
+    let shapes: Vec<_> = (0..data.len())
+        .map(|i| sharpest(data.features_of(i)))
+        .collect();
+    let corners = by_shape(&shapes, &data.classes, &data.values, &values);
     let network = metrics(&data.classes, &data.values, &classes, &values);
     let injected = metrics(&data.classes, &data.values, &classes, &injected);
     let predictions = (0..data.len())
@@ -68,5 +75,6 @@ pub fn evaluate(
             &confidence,
         ),
         predictions,
+        corners,
     })
 }

@@ -36,6 +36,8 @@ pub const FEATURE_NAMES: [&str; FEATURES] = ["log_time", "speed", "lean", "turn"
 pub const SPEED: usize = 1;
 /// The column of the lean's sine.
 pub const LEAN: usize = 2;
+/// The column of the turn between consecutive steps, rad.
+pub const TURN: usize = 3;
 /// The column of the corner flag (1 on steps the segmentation calls corners, else 0), the last.
 pub const CORNER_FLAG: usize = 5;
 

@@ -6,6 +6,9 @@ use knack_core::Target;
 /// The rule classes in index order: 0 straight, 1 corner, 2 none.
 pub const CLASSES: [Target; 3] = [Target::Straight, Target::Corner, Target::None];
 
+/// The index of class `corner`.
+pub const CORNER: usize = 1;
+
 /// The index of class `none` (an inactive rule).
 pub const NONE: usize = 2;
 

@@ -7,6 +7,7 @@
 
 #![forbid(unsafe_code)]
 
+pub mod corners;
 pub mod dataset;
 pub mod eval;
 pub mod features;

@@ -37,5 +37,16 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(plot) = &args.plot {
         crate::plot::prediction_scatter(plot, &evaluation.predictions)?;
     }
-    print_json(&evaluation.metrics)
+    print_json(&Report {
+        metrics: &evaluation.metrics,
+        corners: &evaluation.corners,
+    })
+}
+
+/// The metrics JSON, with corner rules' errors by corner shape.
+#[derive(serde::Serialize)]
+struct Report<'a> {
+    #[serde(flatten)]
+    metrics: &'a knack_learning::metrics::Metrics,
+    corners: &'a [knack_learning::corners::CornerBin],
 }
