@@ -46,8 +46,8 @@ fn broken_meshes_are_refused_with_the_file_named() {
         .unwrap_err()
         .to_string()
         .contains("empty.obj: no triangles"));
-    let txt = dir.path().join("part.ply");
-    std::fs::write(&txt, "ply\n").unwrap();
+    let txt = dir.path().join("part.3mf");
+    std::fs::write(&txt, "PK\n").unwrap();
     assert!(read_mesh(&txt)
         .unwrap_err()
         .to_string()
