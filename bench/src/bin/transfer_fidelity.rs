@@ -37,6 +37,8 @@ fn main() -> anyhow::Result<()> {
     let nominal = ControlParams::default().nominal_speed();
     println!("| source -> target | trials | speed RMSE / nominal (median, p90) | tilt RMSE rad (median, p90) | within both targets |");
     println!("| --- | --- | --- | --- | --- |");
+    // Progress on a terminal only (indicatif draws nothing when standard error is piped).
+    let bar = indicatif::ProgressBar::new((pairs.len() * trials) as u64);
     for (source, target) in pairs {
         let model = RuleModel::load(&models.join(format!("{}.onnx", source.name())))?;
         let (mut speeds, mut tilts, mut ok) = (Vec::new(), Vec::new(), 0);
@@ -69,7 +71,7 @@ fn main() -> anyhow::Result<()> {
                         .collect::<Vec<_>>()
                         .join(", ")
                 };
-                eprintln!(
+                bar.suspend(|| eprintln!(
                     "outside the targets: {} -> {} seed {seed}: speed {:.4} of nominal, tilt {:.4} rad; true [{}], inferred [{}]",
                     source.name(),
                     target.name(),
@@ -77,20 +79,24 @@ fn main() -> anyhow::Result<()> {
                     t,
                     show(&drawn),
                     show(&inferred.rules)
-                );
+                ));
             }
             speeds.push(s / nominal);
             tilts.push(t);
+            bar.inc(1);
         }
-        println!(
-            "| {} -> {} | {trials} | {:.4}, {:.4} | {:.4}, {:.4} | {ok}/{trials} |",
-            source.name(),
-            target.name(),
-            quantile(&mut speeds, 0.5),
-            quantile(&mut speeds, 0.9),
-            quantile(&mut tilts, 0.5),
-            quantile(&mut tilts, 0.9)
-        );
+        bar.suspend(|| {
+            println!(
+                "| {} -> {} | {trials} | {:.4}, {:.4} | {:.4}, {:.4} | {ok}/{trials} |",
+                source.name(),
+                target.name(),
+                quantile(&mut speeds, 0.5),
+                quantile(&mut speeds, 0.9),
+                quantile(&mut tilts, 0.5),
+                quantile(&mut tilts, 0.9)
+            )
+        });
     }
+    bar.finish_and_clear();
     Ok(())
 }
