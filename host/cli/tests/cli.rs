@@ -488,30 +488,25 @@ fn a_paintnet_object_folder_imports_as_a_part_in_metres_and_segmented() {
     let z: f64 = rows[0][2].parse().unwrap();
     assert!((z - 0.15).abs() < 1e-6, "positions in metres: {z}");
 
-    std::fs::write(object.join("spare.stl"), "solid x\nendsolid x\n").unwrap();
     let again = dir.path().join("again");
-    let out = knack(&[
-        "import-maskplanner",
-        object.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]);
-    let text = String::from_utf8_lossy(&out.stderr);
+    let refusal = || {
+        let out = knack(&[
+            "import-maskplanner",
+            object.to_str().unwrap(),
+            "--out",
+            again.to_str().unwrap(),
+        ]);
+        assert!(!out.status.success());
+        String::from_utf8_lossy(&out.stderr).into_owned()
+    };
+    std::fs::write(object.join("spare.stl"), "solid x\nendsolid x\n").unwrap();
+    let text = refusal();
     assert!(
-        !out.status.success() && text.contains("more than one mesh") && text.contains("spare.stl"),
+        text.contains("more than one mesh") && text.contains("spare.stl"),
         "{text}"
     );
     std::fs::remove_file(object.join("trajectory.txt")).unwrap();
-    let out = knack(&[
-        "import-maskplanner",
-        object.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-    ]);
-    let text = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && text.contains("trajectory.txt"),
-        "{text}"
-    );
+    let text = refusal();
+    assert!(text.contains("trajectory.txt"), "{text}");
     assert!(!again.exists(), "nothing written");
 }

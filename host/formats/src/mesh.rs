@@ -120,11 +120,7 @@ pub fn read_mesh_scaled(file: &Path, metres_per_unit: f64) -> Result<Mesh, FileE
 fn read_ply(file: &Path) -> Result<Mesh, FileError> {
     use ply_rs_bw::parser::{Parser, Reader};
     let bad = |e: ply_rs_bw::parser::ParseError| {
-        let why = e.to_string();
-        let why = why
-            .char_indices()
-            .nth(160)
-            .map_or(why.as_str(), |(cut, _)| &why[..cut]);
+        let why = crate::json::cut(&e.to_string());
         FileError::unusable(file, format!("not a readable PLY mesh: {why}"))
     };
     let mut reader = Reader::new(BufReader::new(open_regular(file)?));
