@@ -156,6 +156,8 @@ pub struct ControllerLoop {
     /// This controller run's id, which every telemetry sample carries.
     run: u64,
     resumed: Option<Resumed>,
+    /// A completed path waiting for the host's first heartbeat.
+    waiting_path: Option<u64>,
     /// Last, so that it is dropped after its ports: the last node of a bus cleans up.
     bus: Bus,
 }
@@ -195,6 +197,7 @@ impl ControllerLoop {
             robot: settings.params.fingerprint(),
             run: run_id(),
             resumed: None,
+            waiting_path: None,
         })
     }
 
@@ -243,13 +246,14 @@ impl ControllerLoop {
     /// tick's telemetry, to be published.
     pub fn tick(&mut self, overran: bool) -> Result<Telemetry, LiveError> {
         let rules = self.take_rules()?;
-        let path = self.take_path()?;
+        let arrived = self.take_path()?;
         // Heartbeats before the path is applied: one waiting in the bus's history says where a
         // restarted controller's robot is.
         let (lost, refused) = self.host.update(&self.ports.heartbeat, self.loop_tick)?;
         if refused.is_some() {
             self.reject(1, refused);
         }
+        let path = self.path_heard(arrived);
         let took = self.apply(rules, path)?;
         self.log(&took);
         let output = self.running.step();
@@ -268,6 +272,18 @@ impl ControllerLoop {
         }
         self.loop_tick += 1;
         Ok(t)
+    }
+
+    /// The completed path to apply this tick. A path waits for the host's first heartbeat,
+    /// which says whether the robot is part-way along it: a restarted controller can receive
+    /// the path from the bus's history before the heartbeat that says where to resume.
+    fn path_heard(&mut self, arrived: Option<u64>) -> Option<u64> {
+        let path = arrived.or(self.waiting_path.take());
+        if self.host.last.is_none() {
+            self.waiting_path = path;
+            return None;
+        }
+        path
     }
 
     /// Applies the arrivals through [`Running::apply`]; a completed path is swapped out of the

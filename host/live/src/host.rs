@@ -97,6 +97,9 @@ pub fn run(feed: &Feed, stop: &AtomicBool) -> Result<Fed, LiveError> {
     let mut last_sequence = 1;
     let mut heard = None;
     while begun.elapsed() < feed.timeout && !stop.load(Ordering::Relaxed) {
+        // The heartbeat first: a restarted controller learns where to resume before the path
+        // in the history reaches it.
+        refresh(&heartbeat_out)?;
         refresh(&rules_out)?;
         refresh(&path_out)?;
         if Instant::now() >= next_beat {

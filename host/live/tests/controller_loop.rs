@@ -1,13 +1,16 @@
-//! A recorded live tick allocates nothing: the controller loop on a real iceoryx2 bus, fed by
-//! a second thread with rule sets and paths, is watched by a counting global allocator for
-//! thousands of ticks during which a rule set and a path take effect and are recorded.
+//! The controller loop on a real iceoryx2 bus, ticked by the test.
+//! - A recorded live tick allocates nothing: fed by a second thread with rule sets and paths,
+//!   the loop is watched by a counting global allocator for thousands of ticks during which a
+//!   rule set and a path take effect and are recorded.
+//! - A path that arrives before the host's first heartbeat waits for it, so that a restarted
+//!   controller resumes where the heartbeat says the tool was.
 
 use knack_core::{
     ControlParams, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint,
 };
 use knack_live::controller::{ControllerLoop, Settings, TelemetryQueue};
 use knack_live::record::Recorder;
-use knack_shm::{send, Bus, Heartbeat, PathChunk, RuleSetMessage};
+use knack_shm::{send, Bus, Heartbeat, PathChunk, RuleSetMessage, Telemetry};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -112,15 +115,8 @@ fn host(service: String, go: Arc<AtomicBool>, done: Arc<AtomicBool>) {
 #[test]
 fn a_recorded_live_tick_allocates_nothing() {
     let service = format!("alloc-{}", std::process::id());
-    let params = ControlParams::default();
-    let settings = Settings {
-        service: service.clone(),
-        ticks: None,
-        host_timeout: Duration::from_millis(200),
-        cpu: None,
-        priority: 0,
-        params,
-    };
+    let settings = settings(&service);
+    let params = settings.params;
     let mut lp = ControllerLoop::open(&settings, Recorder::new(true, params)).unwrap();
     // The loop's telemetry goes into the queue its publisher thread drains, as in `run`.
     let mut queue: Box<TelemetryQueue> = Box::default();
@@ -185,4 +181,75 @@ fn a_recorded_live_tick_allocates_nothing() {
         format!("{:#018x}", file.replay(|_| {}).unwrap()),
         report.digest
     );
+}
+
+fn settings(service: &str) -> Settings {
+    Settings {
+        service: service.into(),
+        ticks: None,
+        host_timeout: Duration::from_millis(200),
+        cpu: None,
+        priority: 0,
+        params: ControlParams::default(),
+    }
+}
+
+/// The order a restarted controller can see: the path from the bus's history first, the
+/// heartbeat naming the tool's pose on it up to a heartbeat period later. Invariants: no path
+/// is applied before a heartbeat; once one comes, the core starts at rest at the heartbeat's
+/// pose (not at the path's first waypoint) and goes on from its waypoint.
+#[test]
+fn a_path_that_comes_before_the_first_heartbeat_waits_for_it_and_resumes_there() {
+    let service = format!("order-{}", std::process::id());
+    let settings = settings(&service);
+    let mut lp = ControllerLoop::open(&settings, Recorder::new(false, settings.params)).unwrap();
+    let bus = Bus::open(&service).unwrap();
+    let (rules_out, path_out, beat_out) = (
+        bus.rules_publisher().unwrap(),
+        bus.path_publisher().unwrap(),
+        bus.heartbeat_publisher().unwrap(),
+    );
+    let waypoints = path(0.0);
+    send(&rules_out, RuleSetMessage::new(1, &rules(1.0), 0)).unwrap();
+    for c in PathChunk::split(11, &waypoints) {
+        send(&path_out, c).unwrap();
+    }
+    for _ in 0..50 {
+        let t = lp.tick(false).unwrap();
+        assert_eq!(t.path_id, 0, "a path applied before any heartbeat");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // Where the host last saw the tool: between waypoints 400 and 401, 1 mm off the path.
+    let seen = {
+        let w = &waypoints[400];
+        let q = w.orientation;
+        let mut t = Telemetry::new(1, 1000, settings.params.fingerprint(), 7, None);
+        (t.path_id, t.tick, t.waypoint, t.segment) = (11, 5000, 400, 0);
+        t.position = [w.position.x + 0.001, w.position.y + 0.001, w.position.z];
+        t.orientation = [q.w, q.i, q.j, q.k];
+        t
+    };
+    send(&beat_out, Heartbeat::new(1, Some(&seen))).unwrap();
+    let started = (0..2000)
+        .find_map(|_| {
+            let t = lp.tick(false).unwrap();
+            std::thread::sleep(Duration::from_millis(1));
+            (t.path_id == 11).then_some(t)
+        })
+        .expect("the path applied once the heartbeat came");
+    let moved = (0..3)
+        .map(|k| (started.position[k] - seen.position[k]).powi(2))
+        .sum::<f32>()
+        .sqrt();
+    assert!(
+        moved < 1e-3,
+        "the core started {moved} m from the heartbeat's pose"
+    );
+    assert!(
+        started.waypoint >= 400,
+        "resumed at waypoint {}",
+        started.waypoint
+    );
+    let (report, _) = lp.finish(Vec::new(), Default::default());
+    assert_eq!(report.resumed.map(|r| r.next), Some(401));
 }
