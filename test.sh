@@ -59,7 +59,7 @@ qemu-system-arm --version | head -1
 stage "python environment (train/.venv, pinned in train/pyproject.toml): started in the background"
 python_log=$(mktemp)
 (
-  if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime" 2>/dev/null; then
+  if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime, scipy, mcap, mcap_ros2" 2>/dev/null; then
     python3 -m venv train/.venv
     train/.venv/bin/pip install -q --upgrade pip
     train/.venv/bin/pip install -q -e train
@@ -71,16 +71,16 @@ stage "format"
 cargo fmt --all -- --check
 (cd firmware && cargo fmt -- --check)
 
-stage "knack-core for thumbv7em-none-eabihf (default features, every feature; no std, no dev-deps; clippy)"
-cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked
-cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
-cargo clippy -p knack-core --target thumbv7em-none-eabihf --all-features --locked -- -D warnings
-(cd firmware && cargo clippy --release --locked -- -D warnings)
-
 # clippy-driver as the workspace's compiler wrapper: knack's crates are linted (-D warnings)
-# while they are compiled for real; dependencies are compiled by rustc as usual.
+# while they are compiled for real; dependencies are compiled by rustc as usual. The firmware
+# build here is the one its QEMU test then runs.
 export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
+
+stage "knack-core for thumbv7em-none-eabihf (default features, every feature; no std, no dev-deps) and the firmware, linted by clippy"
+cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked
+cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
+(cd firmware && cargo build --release --locked)
 
 stage "build: every target of the workspace, release profile, linted by clippy"
 cargo test --workspace --all-targets --release --locked --no-run
@@ -115,9 +115,13 @@ train/.venv/bin/python -m knack_train.check_maskplanner --knack "$knack"
 
 stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
 $knack demo --out "$smoke/demo"
-for f in demo_lshape.csv window_path.csv window_live.csv record.json transfer.png demonstration.png; do
+for f in demo_lshape.csv window_path.csv window_live.csv record.mcap transfer.png demonstration.png; do
   test -s "$smoke/demo/$f" || { echo "demo: $f missing"; exit 1; }
 done
 echo "demo: 1 passed, 0 failed"
+
+stage "the demo's MCAP run log decoded by the mcap and mcap-ros2-support packages (a reader knack did not write): every tick's pose is the live telemetry's, to the bit"
+train/.venv/bin/python -m knack_train.check_mcap "$smoke/demo/record.mcap" "$smoke/demo/window_live.csv"
+echo "mcap: 1 passed, 0 failed"
 du -sh target | awk '{print "target/: " $1}'
 summary

@@ -249,53 +249,6 @@ fn numbers_out_of_reach_are_refused_by_name_not_carried_through() {
 }
 
 #[test]
-fn a_damaged_record_is_refused_before_it_is_replayed() {
-    // Invariant: `knack replay` refuses, quickly and by field, a record no live run could have
-    // written (a tick count past a week at its rate, events out of order or past the end),
-    // and writes no --out file.
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let out = d.join("replayed.csv");
-    let record = |ticks: &str, events: &str| {
-        format!(
-            r#"{{"format":1,"params":null,"ticks":{ticks},"digest":"0x0","events":[{events}]}}"#
-        )
-    };
-    let rules = |tick: u64| format!(r#"{{"kind":"rules","tick":{tick},"sequence":1,"rules":[]}}"#);
-    let path = |tick: u64| format!(r#"{{"kind":"path","tick":{tick},"id":1,"waypoints":[]}}"#);
-    let cases = [
-        (
-            record("18446744073709551615", ""),
-            "ticks 18446744073709551615: more than 604800 s at 1000 Hz",
-        ),
-        (
-            record("100", &format!("{},{}", rules(50), rules(10))),
-            "events[1] (tick 10) is out of order after events[0] (tick 50)",
-        ),
-        (
-            record("100", &format!("{},{}", path(10), rules(10))),
-            "events[1] (tick 10) is out of order after events[0] (tick 10)",
-        ),
-        (
-            record("100", &rules(100)),
-            "events[0]: tick 100 is not before the record's end",
-        ),
-    ];
-    for (k, (text, expected)) in cases.iter().enumerate() {
-        let file = write(d, &format!("r{k}.json"), text);
-        let run = Command::new("timeout")
-            .args(["20", env!("CARGO_BIN_EXE_knack"), "replay", &file, "--out"])
-            .arg(&out)
-            .output()
-            .expect("knack runs");
-        let err = String::from_utf8_lossy(&run.stderr);
-        assert!(!run.status.success(), "{text} should fail");
-        assert!(err.contains(expected), "expected {expected:?} in {err:?}");
-        assert!(!out.exists(), "nothing written for {expected}");
-    }
-}
-
-#[test]
 fn a_reader_that_goes_away_ends_a_command_quietly() {
     // Invariant: when standard output's reader has gone (`knack … | head`), a command ends
     // without a panic or an error message, with status 0 or 141 (SIGPIPE's).

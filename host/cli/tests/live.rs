@@ -424,7 +424,7 @@ fn shm_files(bus: &str) -> Vec<PathBuf> {
 fn the_controllers_log_replays_offline_to_a_bit_identical_trajectory() {
     let s = Setup::new();
     let bus = bus_name("replay");
-    let record = s.file("record.json");
+    let record = s.file("record.mcap");
     let mut ctl = controller(&bus, &["--record", &record]);
     let mut watch = Watch::new(&bus);
     let mut host = s.host(

@@ -17,6 +17,7 @@ pub mod onnx;
 pub mod output;
 pub mod path_csv;
 pub mod robot;
+pub mod ros2;
 pub mod rules_json;
 pub mod text;
 pub mod trajectory_csv;

@@ -13,6 +13,7 @@ pub mod controller;
 pub mod host;
 pub mod realtime;
 pub mod record;
+pub mod run_log;
 pub mod running;
 pub mod simulate;
 

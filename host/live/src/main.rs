@@ -38,8 +38,10 @@ struct Args {
     /// SCHED_FIFO priority (1-99), where permitted.
     #[arg(long, default_value_t = 80, value_name = "PRIORITY")]
     priority: u8,
-    /// Write the record of what was applied when, for `knack replay` [default: none].
-    #[arg(long, value_name = "FILE")]
+    /// Write the run's MCAP log at exit: the record of what was applied when, for `knack
+    /// replay`, and the tool's pose, speed, tilt and segment every tick as ROS 2 messages, for
+    /// Foxglove, Rerun or `ros2 bag` (`-`: standard output) [default: none].
+    #[arg(long, value_name = "RUN.mcap")]
     record: Option<PathBuf>,
 }
 
@@ -88,8 +90,14 @@ fn run(args: Args) -> Result<(), Box<dyn std::error::Error>> {
     let recorder = Recorder::new(record_file.is_some(), params);
     let (report, recorder) = controller::run(&settings, &stop, recorder)?;
     if let Some(file) = &record_file {
-        let text = serde_json::to_string(&recorder.to_file())?;
-        knack_formats::output::write_with(file, |w| w.write_all(text.as_bytes()))?;
+        let record = recorder.to_file();
+        let replayed = record.write(file)?;
+        if format!("{replayed:#018x}") != record.digest {
+            eprintln!(
+                "controller: the record's replay (digest {replayed:#018x}) differs from the live run ({}): its tick channels are the replay's",
+                record.digest
+            );
+        }
     }
     let j = &report.jitter;
     eprintln!(

@@ -13,14 +13,14 @@
 use crate::running::{Arrivals, Running, Took};
 use crate::HostPath;
 use knack_core::{ControlParams, Fnv64, Output, Pose, Rule, RuleSet, Waypoint};
-use knack_formats::{output, read_json, FileError};
+use knack_formats::FileError;
 use knack_shm::{PathChunk, PATH_CAPACITY};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::Path;
 
 /// Record format written and read.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 /// Rule sets and paths a record holds.
 pub const EVENTS: usize = 1024;
 /// Longest run a record may claim, seconds at its robot's rate: a week.
@@ -234,7 +234,7 @@ pub enum Applied {
 }
 
 impl Applied {
-    fn tick(&self) -> u64 {
+    pub(crate) fn tick(&self) -> u64 {
         match self {
             Applied::Rules(r) => r.tick,
             Applied::Path(p) => p.tick,
@@ -270,16 +270,20 @@ pub enum ReplayError {
     },
     #[error("record event {index}: {what}")]
     Event { index: usize, what: String },
+    #[error("run log: {0}")]
+    Log(String),
 }
 
 impl RecordFile {
-    pub fn write(&self, file: &Path) -> Result<(), FileError> {
-        let text = serde_json::to_string(self).unwrap_or_default();
-        output::write_to(file, |w| w.write_all(text.as_bytes()))
+    /// Writes the record as an MCAP run log ([`crate::run_log`]); returns the digest of the
+    /// replay its tick channels were written from.
+    pub fn write(&self, to: &knack_formats::Destination) -> Result<u64, ReplayError> {
+        crate::run_log::write(self, to)
     }
 
+    /// Reads a run log's record and checks that a live run could have written it.
     pub fn read(file: &Path) -> Result<Self, ReplayError> {
-        let r: RecordFile = read_json(file)?;
+        let r = crate::run_log::read(file)?;
         if r.format != FORMAT {
             return Err(ReplayError::Format {
                 file: file.to_path_buf(),
@@ -342,6 +346,37 @@ impl RecordFile {
             }
         }
         Ok(())
+    }
+
+    /// The record of an offline run: `rules` (sequence 1) and `path` from tick 0, `ticks`
+    /// ticks whose outputs have `digest`.
+    pub fn offline(
+        params: ControlParams,
+        rules: &RuleSet,
+        path: &HostPath,
+        ticks: u64,
+        digest: u64,
+    ) -> Self {
+        let rules = Applied::Rules(RulesApplied {
+            tick: 0,
+            sequence: 1,
+            rules: rules.rules().to_vec(),
+        });
+        let path = Applied::Path(PathApplied {
+            tick: 0,
+            id: path.fingerprint().max(1),
+            waypoints: path.waypoints().copied().collect(),
+            resume: None,
+        });
+        Self {
+            format: FORMAT,
+            params: Some(params),
+            robot_fingerprint: Some(format!("{:016x}", params.fingerprint())),
+            ticks,
+            digest: format!("{digest:#018x}"),
+            cut_short: false,
+            events: vec![rules, path],
+        }
     }
 
     /// The recorded robot's parameters (the defaults for a record that carries none).

@@ -12,7 +12,7 @@ use std::path::PathBuf;
 #[command(disable_help_flag = true)]
 pub struct Args {
     /// Arguments for knack-controller (--service NAME, --robot FILE, --ticks N,
-    /// --host-timeout-ms MS, --cpu CPU, --priority P, --record FILE, --help).
+    /// --host-timeout-ms MS, --cpu CPU, --priority P, --record RUN.mcap, --help).
     #[arg(
         trailing_var_arg = true,
         allow_hyphen_values = true,

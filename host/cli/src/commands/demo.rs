@@ -107,7 +107,7 @@ pub fn run(args: Args) -> Result<()> {
     let tagged = host_path(&path)?;
 
     let service = format!("demo-{}", std::process::id());
-    let record_file = out.join("record.json");
+    let record_file = out.join("record.mcap");
     // From here on SIGINT and SIGTERM end the live run, then the controller, then the demo:
     // no child outlives it.
     let interrupted = crate::stop_on_signals()?;
@@ -214,9 +214,21 @@ pub fn run(args: Args) -> Result<()> {
         },
         report.digest
     );
-    println!("files: {}", out.display());
+    see_the_run(out, &record_file);
     ensure!(replayed, "the offline replay differs from the live run");
     Ok(())
+}
+
+/// Where the demo's plots and run log are, and how to open them.
+fn see_the_run(out: &Path, log: &Path) {
+    let log = log.display();
+    println!("\nfiles in {}:", out.display());
+    println!("  plots: transfer.png (speed and tilt along the window: live, truth, nominal), demonstration.png");
+    println!("  run log: {log} (MCAP, ROS 2 messages: /tool/pose every tick, /path, /trajectory, speed, tilt, segment, rules)");
+    println!("    Foxglove: open it as a local file; a 3D panel shows /path and /trajectory, a plot panel /tool/speed");
+    println!("    Rerun 0.24 or later: rerun {log}");
+    println!("    ROS 2: ros2 bag info {log}");
+    println!("    again through knack-core: knack replay {log}");
 }
 
 /// The path's start, cut where its length reaches `metres` (mid-stroke if need be).

@@ -10,8 +10,8 @@ use std::path::PathBuf;
 /// Replay a controller's record offline through knack-core and check it is bit-identical.
 #[derive(clap::Args)]
 pub struct Args {
-    /// The record `knack controller --record` wrote.
-    #[arg(value_name = "RECORD.json")]
+    /// The run log `knack controller --record` or `knack simulate --mcap` wrote.
+    #[arg(value_name = "RUN.mcap")]
     record: PathBuf,
     /// Trajectory CSV of the replayed run, written only when it is bit-identical (`-`:
     /// standard output) [default: none].

@@ -3,9 +3,10 @@
 use crate::args::{tagged_path, EveryArg, PlotArg, RobotArg, UnitsArg};
 use crate::plot::{self, Trace};
 use anyhow::Result;
-use knack_core::RuleSet;
+use knack_core::{Fnv64, RuleSet};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{read_rules_json, Destination, Staged};
+use knack_live::record::RecordFile;
 use knack_live::simulate::simulate;
 use std::path::PathBuf;
 
@@ -36,6 +37,11 @@ pub struct Args {
     every: EveryArg,
     #[command(flatten)]
     plot: PlotArg,
+    /// MCAP run log to write: the tool's pose, speed, tilt and segment every tick as ROS 2
+    /// messages for Foxglove, Rerun or `ros2 bag`, and the record `knack replay` runs again
+    /// [default: none].
+    #[arg(long, value_name = "RUN.mcap")]
+    mcap: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> Result<()> {
@@ -64,8 +70,13 @@ pub fn run(args: Args) -> Result<()> {
         .map(|s| TrajectoryWriter::new(s, params.rate_hz, args.every.every))
         .transpose()
         .map_err(failed)?;
+    let log = args.mcap.as_deref().map(Destination::of).transpose()?;
     let mut error = None;
+    let mut digest = Fnv64::new();
     let ticks = simulate(&*path, &rules, params, args.max_seconds, |o| {
+        if o.tick > 0 {
+            digest.write_output(o);
+        }
         if let (Some(csv), None) = (csv.as_mut(), &error) {
             error = csv.row(&Row::from(o)).err();
         }
@@ -98,6 +109,16 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(staged) = staged {
         staged.commit()?;
+    }
+    if let Some(log) = &log {
+        let record = RecordFile::offline(params, &rules, &path, ticks, digest.finish());
+        let replayed = record.write(log)?;
+        anyhow::ensure!(
+            replayed == digest.finish(),
+            "the run log's replay (digest {replayed:#018x}) differs from the simulation ({})",
+            record.digest
+        );
+        eprintln!("simulate: run log written to {log}");
     }
     let secs = ticks as f64 / f64::from(params.rate_hz);
     let to = destination.map_or("no trajectory written".to_string(), |d| {
