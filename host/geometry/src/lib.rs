@@ -4,7 +4,8 @@
 //! planned paths ([`workpiece`]), point clouds sampled from a mesh with the PointNet++ sampling
 //! and grouping indices ([`cloud`]), the segmentation that tags every waypoint straight or
 //! corner by the path's turn over a window ([`segment`]), and its agreement with the
-//! generator's ground truth ([`agreement`]).
+//! generator's ground truth ([`agreement`]), and the skeleton of a frame-like part, from its
+//! plan or its mesh alone ([`skeleton`]).
 
 #![forbid(unsafe_code)]
 
@@ -12,6 +13,7 @@ pub mod agreement;
 pub mod cloud;
 pub mod prepare;
 pub mod segment;
+pub mod skeleton;
 pub mod workpiece;
 
 pub use cloud::{Cloud, CloudSpec};

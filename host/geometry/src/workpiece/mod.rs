@@ -22,6 +22,7 @@ pub mod freeform;
 pub mod plan;
 
 use crate::segment::{corner_truth, CORNER_TURN, WINDOW};
+use crate::skeleton::Skeleton;
 use knack_core::{Quat, Vec3};
 use knack_formats::{Mesh, PlannedWaypoint};
 use plan::{extrude, Rect};
@@ -95,6 +96,8 @@ pub struct Workpiece {
     pub family: Family,
     pub mesh: Mesh,
     pub strokes: Vec<Stroke>,
+    /// The skeleton of its bars, from the generator's plan (empty for freeform parts).
+    pub skeleton: Skeleton,
 }
 
 /// One stroke: its waypoints (tool-centre position, metres, and tool orientation), at most
@@ -120,12 +123,14 @@ pub fn workpiece(family: Family, seed: u64) -> Workpiece {
                 family,
                 mesh,
                 strokes,
+                skeleton: Skeleton::default(),
             };
         }
     };
     let (rects, plans, top) = rectilinear;
     Workpiece {
         family,
+        skeleton: Skeleton::of_bars(&rects),
         mesh: extrude(&rects, top),
         strokes: plans
             .iter()

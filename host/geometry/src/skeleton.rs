@@ -1,0 +1,713 @@
+//! The workpiece skeleton: the graph of a frame-like part's bars, for rules conditioned on the
+//! tool's proximity to structural features. A node of degree 2 or less is an `edge` node (a
+//! bar's end, a bend); one of degree 3 or more a `crossing` (where bars meet). Positions are in
+//! the part's plan: the two axes of largest extent.
+//!
+//! Two sources, which must agree:
+//! - [`Skeleton::of_bars`]: a generator's plan, the centre lines of its bars, each ending half
+//!   a bar width short of the bar's end (where a rectangle's medial axis forks to its corners);
+//! - [`Skeleton::of_mesh`]: the mesh alone, as the reference derives it from a cross-section:
+//!   the section at middle depth, rasterised, thinned to one-cell lines (Zhang–Suen), whose
+//!   ends, junctions and bends are the nodes; spurs shorter than the bar's width are pruned.
+
+use crate::workpiece::plan::Rect;
+use knack_formats::Mesh;
+
+/// What a node is to a proximity rule.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeKind {
+    /// Degree 2 or less: a bar's end or a bend.
+    Edge,
+    /// Degree 3 or more: bars meet.
+    Crossing,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Node {
+    /// In the plan, metres.
+    pub position: [f64; 2],
+    pub degree: usize,
+}
+
+impl Node {
+    pub fn kind(&self) -> NodeKind {
+        if self.degree >= 3 {
+            NodeKind::Crossing
+        } else {
+            NodeKind::Edge
+        }
+    }
+}
+
+/// Nodes and the edges between them.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Skeleton {
+    pub nodes: Vec<Node>,
+    pub edges: Vec<[usize; 2]>,
+}
+
+/// Why a mesh has no skeleton.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SkeletonError {
+    #[error("the mesh has no triangles")]
+    Empty,
+    #[error("the mesh is {0:.3} m across: too small for a {1} m raster")]
+    Small(f64, f64),
+    #[error(
+        "the mesh's section at middle depth is {0} × {1} cells: over the raster's {MAX_CELLS}"
+    )]
+    Large(usize, usize),
+}
+
+/// Largest raster [`Skeleton::of_mesh`] builds, cells.
+const MAX_CELLS: usize = 16_000_000;
+const EPS: f64 = 1e-9;
+
+type Segment = [[f64; 2]; 2];
+
+impl Skeleton {
+    /// The skeleton of bars `rects` (axis-aligned, each longer than wide).
+    pub fn of_bars(rects: &[Rect]) -> Self {
+        let lines: Vec<Segment> = rects.iter().map(centre_line).collect();
+        let mut points: Vec<[f64; 2]> = lines.iter().flatten().copied().collect();
+        for (k, a) in lines.iter().enumerate() {
+            points.extend(lines[k + 1..].iter().filter_map(|b| crossing(a, b)));
+        }
+        let mut nodes: Vec<[f64; 2]> = Vec::new();
+        for p in points {
+            if !nodes.iter().any(|q| distance(p, *q) < EPS) {
+                nodes.push(p);
+            }
+        }
+        let mut edges = Vec::new();
+        for line in &lines {
+            let mut on: Vec<(f64, usize)> = nodes
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| to_segment(**p, line) < EPS)
+                .map(|(k, p)| (distance(*p, line[0]), k))
+                .collect();
+            on.sort_by(|a, b| a.0.total_cmp(&b.0));
+            for pair in on.windows(2) {
+                let e = [pair[0].1.min(pair[1].1), pair[0].1.max(pair[1].1)];
+                if e[0] != e[1] && !edges.contains(&e) {
+                    edges.push(e);
+                }
+            }
+        }
+        Self::from_graph(&nodes, edges)
+    }
+
+    /// The skeleton of `mesh` alone, rasterised at `cell` metres.
+    pub fn of_mesh(mesh: &Mesh, cell: f64) -> Result<Self, SkeletonError> {
+        let raster = Raster::section(mesh, cell)?;
+        let thin = raster.thinned();
+        Ok(thin.graph(&raster))
+    }
+
+    fn from_graph(points: &[[f64; 2]], edges: Vec<[usize; 2]>) -> Self {
+        let mut nodes: Vec<Node> = points
+            .iter()
+            .map(|&position| Node {
+                position,
+                degree: 0,
+            })
+            .collect();
+        for e in &edges {
+            for &k in e {
+                nodes[k].degree += 1;
+            }
+        }
+        Self { nodes, edges }
+    }
+
+    /// The plan distance from `p` to the nearest node of each kind (`None`: no such node).
+    pub fn distances(&self, p: [f64; 2]) -> [Option<f64>; 2] {
+        let nearest = |kind: NodeKind| {
+            self.nodes
+                .iter()
+                .filter(|n| n.kind() == kind)
+                .map(|n| distance(p, n.position))
+                .min_by(f64::total_cmp)
+        };
+        [nearest(NodeKind::Edge), nearest(NodeKind::Crossing)]
+    }
+}
+
+fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
+}
+
+fn to_segment(p: [f64; 2], s: &Segment) -> f64 {
+    let d = [s[1][0] - s[0][0], s[1][1] - s[0][1]];
+    let len2 = d[0] * d[0] + d[1] * d[1];
+    let t = if len2 > 0.0 {
+        (((p[0] - s[0][0]) * d[0] + (p[1] - s[0][1]) * d[1]) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    distance(p, [s[0][0] + t * d[0], s[0][1] + t * d[1]])
+}
+
+/// A bar's centre line along its long side, half its width short of each end.
+fn centre_line(r: &Rect) -> Segment {
+    let (w, h) = (r.x1 - r.x0, r.y1 - r.y0);
+    let (cx, cy) = ((r.x0 + r.x1) / 2.0, (r.y0 + r.y1) / 2.0);
+    if w >= h {
+        [[r.x0 + h / 2.0, cy], [r.x1 - h / 2.0, cy]]
+    } else {
+        [[cx, r.y0 + w / 2.0], [cx, r.y1 - w / 2.0]]
+    }
+}
+
+/// Where two segments cross, if they do (not parallel).
+fn crossing(a: &Segment, b: &Segment) -> Option<[f64; 2]> {
+    let r = [a[1][0] - a[0][0], a[1][1] - a[0][1]];
+    let s = [b[1][0] - b[0][0], b[1][1] - b[0][1]];
+    let denom = r[0] * s[1] - r[1] * s[0];
+    if denom.abs() < EPS {
+        return None;
+    }
+    let q = [b[0][0] - a[0][0], b[0][1] - a[0][1]];
+    let t = (q[0] * s[1] - q[1] * s[0]) / denom;
+    let u = (q[0] * r[1] - q[1] * r[0]) / denom;
+    let inside = |v: f64| (-EPS..=1.0 + EPS).contains(&v);
+    (inside(t) && inside(u)).then(|| [a[0][0] + t * r[0], a[0][1] + t * r[1]])
+}
+
+/// A boolean raster of the plan.
+#[derive(Clone)]
+struct Raster {
+    nx: usize,
+    ny: usize,
+    origin: [f64; 2],
+    cell: f64,
+    solid: Vec<bool>,
+}
+
+impl Raster {
+    /// The mesh's section at middle depth (the axis of least extent), filled by the even-odd
+    /// rule, one empty cell around it.
+    fn section(mesh: &Mesh, cell: f64) -> Result<Self, SkeletonError> {
+        if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
+            return Err(SkeletonError::Empty);
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for v in &mesh.vertices {
+            for k in 0..3 {
+                lo[k] = lo[k].min(v[k]);
+                hi[k] = hi[k].max(v[k]);
+            }
+        }
+        let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
+        let depth = (0..3)
+            .min_by(|&a, &b| extent[a].total_cmp(&extent[b]))
+            .unwrap_or(2);
+        let plan: Vec<usize> = (0..3).filter(|&k| k != depth).collect();
+        let (u, v) = (plan[0], plan[1]);
+        if extent[u].min(extent[v]) < 4.0 * cell {
+            return Err(SkeletonError::Small(extent[u].min(extent[v]), cell));
+        }
+        // Off the middle by a hair, so that no vertex of an extruded part lies on the plane.
+        let level = lo[depth] + extent[depth] * (0.5 + 1e-7);
+        let mut segments: Vec<Segment> = Vec::new();
+        for t in &mesh.triangles {
+            let p = t.map(|i| mesh.vertices.get(i as usize).copied().unwrap_or_default());
+            let mut cut = Vec::with_capacity(2);
+            for (a, b) in [(p[0], p[1]), (p[1], p[2]), (p[2], p[0])] {
+                let (da, db) = (a[depth] - level, b[depth] - level);
+                if (da < 0.0) != (db < 0.0) {
+                    let s = da / (da - db);
+                    cut.push([a[u] + s * (b[u] - a[u]), a[v] + s * (b[v] - a[v])]);
+                }
+            }
+            if let [a, b] = cut[..] {
+                segments.push([a, b]);
+            }
+        }
+        let nx = (extent[u] / cell).ceil() as usize + 3;
+        let ny = (extent[v] / cell).ceil() as usize + 3;
+        if nx.saturating_mul(ny) > MAX_CELLS {
+            return Err(SkeletonError::Large(nx, ny));
+        }
+        let origin = [lo[u] - cell, lo[v] - cell];
+        let mut solid = vec![false; nx * ny];
+        let mut xs = Vec::new();
+        for j in 0..ny {
+            let y = origin[1] + (j as f64 + 0.5) * cell;
+            xs.clear();
+            for s in &segments {
+                let (a, b) = (s[0], s[1]);
+                if (a[1] <= y) != (b[1] <= y) {
+                    xs.push(a[0] + (y - a[1]) / (b[1] - a[1]) * (b[0] - a[0]));
+                }
+            }
+            xs.sort_by(f64::total_cmp);
+            for pair in xs.chunks_exact(2) {
+                let i0 = ((pair[0] - origin[0]) / cell - 0.5).ceil().max(0.0) as usize;
+                let i1 = ((pair[1] - origin[0]) / cell - 0.5).floor().max(-1.0);
+                if i1 < 0.0 {
+                    continue;
+                }
+                for i in i0..=(i1 as usize).min(nx - 1) {
+                    solid[j * nx + i] = true;
+                }
+            }
+        }
+        Ok(Self {
+            nx,
+            ny,
+            origin,
+            cell,
+            solid,
+        })
+    }
+
+    fn at(&self, i: isize, j: isize) -> bool {
+        i >= 0
+            && j >= 0
+            && (i as usize) < self.nx
+            && (j as usize) < self.ny
+            && self.solid[j as usize * self.nx + i as usize]
+    }
+
+    /// The 8 neighbours of (i, j), clockwise from north, as Zhang–Suen numbers them.
+    fn ring(&self, i: usize, j: usize) -> [bool; 8] {
+        let (i, j) = (i as isize, j as isize);
+        [
+            self.at(i, j + 1),
+            self.at(i + 1, j + 1),
+            self.at(i + 1, j),
+            self.at(i + 1, j - 1),
+            self.at(i, j - 1),
+            self.at(i - 1, j - 1),
+            self.at(i - 1, j),
+            self.at(i - 1, j + 1),
+        ]
+    }
+
+    /// Zhang–Suen thinning: one-cell-wide lines along the middle of each bar.
+    fn thinned(&self) -> Self {
+        let mut r = self.clone();
+        loop {
+            let mut changed = false;
+            for pass in 0..2 {
+                let mut remove = Vec::new();
+                for j in 1..r.ny - 1 {
+                    for i in 1..r.nx - 1 {
+                        if !r.solid[j * r.nx + i] {
+                            continue;
+                        }
+                        let p = r.ring(i, j);
+                        let b = p.iter().filter(|&&x| x).count();
+                        let a = (0..8).filter(|&k| !p[k] && p[(k + 1) % 8]).count();
+                        let (n, e, s, w) = (p[0], p[2], p[4], p[6]);
+                        let keep = if pass == 0 {
+                            e && s && (n || w)
+                        } else {
+                            n && w && (e || s)
+                        };
+                        if (2..=6).contains(&b) && a == 1 && !keep {
+                            remove.push(j * r.nx + i);
+                        }
+                    }
+                }
+                changed |= !remove.is_empty();
+                for k in remove {
+                    r.solid[k] = false;
+                }
+            }
+            if !changed {
+                return r;
+            }
+        }
+    }
+
+    fn position(&self, k: usize) -> [f64; 2] {
+        let (i, j) = (k % self.nx, k / self.nx);
+        [
+            self.origin[0] + (i as f64 + 0.5) * self.cell,
+            self.origin[1] + (j as f64 + 0.5) * self.cell,
+        ]
+    }
+
+    fn neighbours(&self, k: usize) -> Vec<usize> {
+        let (i, j) = ((k % self.nx) as isize, (k / self.nx) as isize);
+        let mut out = Vec::with_capacity(8);
+        for dj in -1..=1 {
+            for di in -1..=1 {
+                if (di, dj) != (0, 0) && self.at(i + di, j + dj) {
+                    out.push((j + dj) as usize * self.nx + (i + di) as usize);
+                }
+            }
+        }
+        out
+    }
+
+    /// The graph of thinned lines: clusters of cells with other than two neighbours are the
+    /// nodes; the chains between them the edges. Spurs shorter than the local bar width are
+    /// pruned, and bends of a chain become nodes.
+    fn graph(&self, full: &Raster) -> Skeleton {
+        let cells: Vec<usize> = (0..self.solid.len()).filter(|&k| self.solid[k]).collect();
+        let mut cluster = vec![usize::MAX; self.solid.len()];
+        let mut centres: Vec<Vec<usize>> = Vec::new();
+        for &k in &cells {
+            if cluster[k] != usize::MAX || self.neighbours(k).len() == 2 {
+                continue;
+            }
+            let id = centres.len();
+            let mut members = vec![k];
+            cluster[k] = id;
+            let mut next = 0;
+            while next < members.len() {
+                for n in self.neighbours(members[next]) {
+                    if cluster[n] == usize::MAX && self.neighbours(n).len() != 2 {
+                        cluster[n] = id;
+                        members.push(n);
+                    }
+                }
+                next += 1;
+            }
+            centres.push(members);
+        }
+        let mut chains: Vec<(usize, usize, Vec<[f64; 2]>)> = Vec::new();
+        let mut seen = vec![false; self.solid.len()];
+        for (id, members) in centres.iter().enumerate() {
+            for &m in members {
+                for start in self.neighbours(m) {
+                    if cluster[start] != usize::MAX || seen[start] {
+                        continue;
+                    }
+                    let (mut prev, mut at) = (m, start);
+                    let mut line = vec![self.position(m)];
+                    let end = loop {
+                        seen[at] = true;
+                        line.push(self.position(at));
+                        if cluster[at] != usize::MAX {
+                            break Some(cluster[at]);
+                        }
+                        let step = self
+                            .neighbours(at)
+                            .into_iter()
+                            .find(|&n| n != prev && (cluster[n] != usize::MAX || !seen[n]));
+                        match step {
+                            Some(n) => (prev, at) = (at, n),
+                            None => break None,
+                        }
+                    };
+                    if let Some(end) = end {
+                        if end != id || line.len() > 3 {
+                            chains.push((id, end, line));
+                        }
+                    }
+                }
+            }
+        }
+        let centre = |members: &[usize]| {
+            let n = members.len() as f64;
+            let s = members.iter().fold([0.0, 0.0], |s, &k| {
+                let p = self.position(k);
+                [s[0] + p[0], s[1] + p[1]]
+            });
+            [s[0] / n, s[1] / n]
+        };
+        let mut points: Vec<[f64; 2]> = centres.iter().map(|m| centre(m)).collect();
+        let half_width = |p: [f64; 2]| full.half_width(p);
+        prune_spurs(&mut chains, &points, half_width);
+        split_bends(&mut chains, &mut points, 3.0 * self.cell);
+        let mut used: Vec<usize> = chains.iter().flat_map(|c| [c.0, c.1]).collect();
+        used.sort_unstable();
+        used.dedup();
+        let renumber = |k: usize| used.binary_search(&k).unwrap_or(0);
+        let edges = chains
+            .iter()
+            .map(|c| [renumber(c.0), renumber(c.1)])
+            .collect();
+        let kept: Vec<[f64; 2]> = used.iter().map(|&k| points[k]).collect();
+        let mut skeleton = Skeleton::from_graph(&kept, edges);
+        skeleton.merge_straight_through();
+        skeleton
+    }
+
+    /// Half the width of the solid around `p`: the distance to the nearest empty cell.
+    fn half_width(&self, p: [f64; 2]) -> f64 {
+        let i = ((p[0] - self.origin[0]) / self.cell) as isize;
+        let j = ((p[1] - self.origin[1]) / self.cell) as isize;
+        for r in 1..(self.nx.max(self.ny) as isize) {
+            let ring = (-r..=r).flat_map(|d| {
+                [
+                    (i + d, j - r),
+                    (i + d, j + r),
+                    (i - r, j + d),
+                    (i + r, j + d),
+                ]
+            });
+            if ring.into_iter().any(|(a, b)| !self.at(a, b)) {
+                return r as f64 * self.cell;
+            }
+        }
+        0.0
+    }
+}
+
+type Chain = (usize, usize, Vec<[f64; 2]>);
+
+fn length(line: &[[f64; 2]]) -> f64 {
+    line.windows(2).map(|w| distance(w[0], w[1])).sum()
+}
+
+/// Removes chains from a junction to a free end shorter than twice the bar's half width there,
+/// until none is left.
+fn prune_spurs(chains: &mut Vec<Chain>, points: &[[f64; 2]], half_width: impl Fn([f64; 2]) -> f64) {
+    loop {
+        let degree = |k: usize, chains: &[Chain]| {
+            chains
+                .iter()
+                .map(|c| usize::from(c.0 == k) + usize::from(c.1 == k))
+                .sum::<usize>()
+        };
+        let spur = chains.iter().position(|c| {
+            let (d0, d1) = (degree(c.0, chains), degree(c.1, chains));
+            let junction = match (d0, d1) {
+                (1, d) if d >= 3 => c.1,
+                (d, 1) if d >= 3 => c.0,
+                _ => return false,
+            };
+            length(&c.2) < 2.0 * half_width(points[junction])
+        });
+        match spur {
+            Some(k) => {
+                chains.remove(k);
+            }
+            None => return,
+        }
+    }
+}
+
+/// Splits each chain at its bends (turns over 45° after Douglas–Peucker at `tolerance`),
+/// adding a node at each.
+fn split_bends(chains: &mut Vec<Chain>, points: &mut Vec<[f64; 2]>, tolerance: f64) {
+    let mut out = Vec::with_capacity(chains.len());
+    for (a, b, line) in chains.drain(..) {
+        let keep = simplify(&line, tolerance);
+        let mut from = a;
+        let mut last = 0;
+        for w in keep.windows(3) {
+            let (p, q, r) = (line[w[0]], line[w[1]], line[w[2]]);
+            let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
+            let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
+            if cos < std::f64::consts::FRAC_1_SQRT_2 {
+                points.push(q);
+                let node = points.len() - 1;
+                out.push((from, node, line[last..=w[1]].to_vec()));
+                (from, last) = (node, w[1]);
+            }
+        }
+        out.push((from, b, line[last..].to_vec()));
+    }
+    *chains = out;
+}
+
+/// Indices of `line` kept by Douglas–Peucker at `tolerance`.
+fn simplify(line: &[[f64; 2]], tolerance: f64) -> Vec<usize> {
+    fn rec(line: &[[f64; 2]], lo: usize, hi: usize, tolerance: f64, out: &mut Vec<usize>) {
+        let s = [line[lo], line[hi]];
+        let far = (lo + 1..hi)
+            .map(|k| (to_segment(line[k], &s), k))
+            .max_by(|a, b| a.0.total_cmp(&b.0));
+        if let Some((d, k)) = far {
+            if d > tolerance {
+                rec(line, lo, k, tolerance, out);
+                out.push(k);
+                rec(line, k, hi, tolerance, out);
+            }
+        }
+    }
+    if line.len() < 3 {
+        return (0..line.len()).collect();
+    }
+    let mut out = vec![0];
+    rec(line, 0, line.len() - 1, tolerance, &mut out);
+    out.push(line.len() - 1);
+    out
+}
+
+impl Skeleton {
+    /// Degree-2 nodes whose two chains go on straight (a junction whose spur was pruned, on a
+    /// straight bar) are no nodes of the part: merged away.
+    fn merge_straight_through(&mut self) {
+        loop {
+            let straight = (0..self.nodes.len()).find(|&k| {
+                let around: Vec<usize> = self
+                    .edges
+                    .iter()
+                    .filter_map(|e| match e {
+                        [a, b] if *a == k => Some(*b),
+                        [a, b] if *b == k => Some(*a),
+                        _ => None,
+                    })
+                    .collect();
+                let [x, y] = around[..] else {
+                    return false;
+                };
+                let (p, q, r) = (
+                    self.nodes[x].position,
+                    self.nodes[k].position,
+                    self.nodes[y].position,
+                );
+                let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
+                let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
+                x != y && cos > std::f64::consts::FRAC_1_SQRT_2
+            });
+            let Some(k) = straight else {
+                return;
+            };
+            let ends: Vec<usize> = self
+                .edges
+                .iter()
+                .filter(|e| e.contains(&k))
+                .map(|e| if e[0] == k { e[1] } else { e[0] })
+                .collect();
+            self.edges.retain(|e| !e.contains(&k));
+            self.edges
+                .push([ends[0].min(ends[1]), ends[0].max(ends[1])]);
+            self.nodes.remove(k);
+            for e in &mut self.edges {
+                for v in e.iter_mut() {
+                    if *v > k {
+                        *v -= 1;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::workpiece::{workpiece, Family};
+
+    fn kinds(s: &Skeleton) -> (usize, usize) {
+        let crossings = s
+            .nodes
+            .iter()
+            .filter(|n| n.kind() == NodeKind::Crossing)
+            .count();
+        (s.nodes.len() - crossings, crossings)
+    }
+
+    /// The plan of a window with one bar each way: 4 corners (degree 2), 4 T-junctions and one
+    /// cross (degree 3 and 4).
+    #[test]
+    fn a_window_plan_has_its_corners_junctions_and_cross() {
+        let (w, h, m) = (1.0, 0.8, 0.06);
+        let rects = [
+            Rect::new(0.0, 0.0, w, m),
+            Rect::new(0.0, h - m, w, h),
+            Rect::new(0.0, 0.0, m, h),
+            Rect::new(w - m, 0.0, w, h),
+            Rect::new(0.47, 0.0, 0.53, h),
+            Rect::new(0.0, 0.37, w, 0.43),
+        ];
+        let s = Skeleton::of_bars(&rects);
+        assert_eq!(kinds(&s), (4, 5), "{s:?}");
+        let mut degrees: Vec<usize> = s.nodes.iter().map(|n| n.degree).collect();
+        degrees.sort_unstable();
+        assert_eq!(degrees, [2, 2, 2, 2, 3, 3, 3, 3, 4]);
+        let [edge, crossing] = s.distances([0.5, 0.4]);
+        assert!(crossing.is_some_and(|d| d < 1e-9));
+        assert!(edge.is_some_and(|d| d > 0.3));
+    }
+
+    fn degrees(s: &Skeleton) -> Vec<usize> {
+        let mut d: Vec<usize> = s.nodes.iter().map(|n| n.degree).collect();
+        d.sort_unstable();
+        d
+    }
+
+    /// Each of `plan`'s nodes (moved by `to`) has a node of the mesh's skeleton of the same
+    /// kind within `within` metres (`[edge, crossing]` nodes), and the degrees agree node for
+    /// node.
+    fn agree(
+        plan: &Skeleton,
+        mesh: &Skeleton,
+        to: impl Fn([f64; 2]) -> [f64; 2],
+        within: [f64; 2],
+        what: &str,
+    ) {
+        assert_eq!(degrees(mesh), degrees(plan), "{what}: {mesh:?} vs {plan:?}");
+        assert_eq!(mesh.edges.len(), plan.edges.len(), "{what}");
+        for n in &plan.nodes {
+            let near = mesh
+                .nodes
+                .iter()
+                .filter(|m| m.kind() == n.kind())
+                .map(|m| distance(m.position, to(n.position)))
+                .fold(f64::INFINITY, f64::min);
+            let within = within[usize::from(n.kind() == NodeKind::Crossing)];
+            assert!(near < within, "{what}: node {n:?} {near} m from the mesh's");
+        }
+    }
+
+    /// Invariant: for every rectilinear family, the skeleton from the mesh alone (2 mm raster)
+    /// is the generator's plan: the same degrees node for node, the same edge count, each node
+    /// within 5 mm. 20 parts per family.
+    #[test]
+    fn the_mesh_skeleton_equals_the_generators_plan() {
+        for family in [
+            Family::Lshape,
+            Family::Ushape,
+            Family::Tshape,
+            Family::Window,
+        ] {
+            for seed in 0..20 {
+                let part = workpiece(family, seed);
+                let mesh = Skeleton::of_mesh(&part.mesh, 0.002).unwrap();
+                agree(
+                    &part.skeleton,
+                    &mesh,
+                    |p| p,
+                    [0.005; 2],
+                    &format!("{family:?} seed {seed}"),
+                );
+            }
+        }
+    }
+
+    /// Invariant: a window as an imported file might hold it, standing upright (depth along
+    /// y, the plan in x and z), has the same skeleton. (A part turned within its plane is not
+    /// yet handled: thinning a turned bar's staircase adds bends and moves nodes by a third of
+    /// the bar width; placing nodes where fitted centre lines meet is still to do.)
+    #[test]
+    fn an_upright_window_has_the_same_skeleton() {
+        for seed in 0..8u64 {
+            let part = workpiece(Family::Window, 100 + seed);
+            let mut mesh = part.mesh.clone();
+            for v in &mut mesh.vertices {
+                *v = [v[0], v[2], v[1]];
+            }
+            let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
+            agree(
+                &part.skeleton,
+                &skeleton,
+                |p| p,
+                [0.005; 2],
+                &format!("seed {seed}"),
+            );
+        }
+    }
+
+    #[test]
+    fn a_mesh_too_small_or_empty_is_refused() {
+        assert_eq!(
+            Skeleton::of_mesh(&Mesh::default(), 0.002),
+            Err(SkeletonError::Empty)
+        );
+        let part = workpiece(Family::Lshape, 0);
+        assert!(matches!(
+            Skeleton::of_mesh(&part.mesh, 0.2),
+            Err(SkeletonError::Small(..))
+        ));
+    }
+}
