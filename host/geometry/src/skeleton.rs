@@ -414,7 +414,8 @@ impl Raster {
         let mut points: Vec<[f64; 2]> = centres.iter().map(|m| centre(m)).collect();
         let half_width = |p: [f64; 2]| full.half_width(p);
         prune_spurs(&mut chains, &points, half_width);
-        split_bends(&mut chains, &mut points, 3.0 * self.cell);
+        split_bends(&mut chains, &mut points, 3.0 * self.cell, half_width);
+        place_on_centre_lines(&mut points, &chains, half_width);
         let mut used: Vec<usize> = chains.iter().flat_map(|c| [c.0, c.1]).collect();
         used.sort_unstable();
         used.dedup();
@@ -485,8 +486,14 @@ fn prune_spurs(chains: &mut Vec<Chain>, points: &[[f64; 2]], half_width: impl Fn
 }
 
 /// Splits each chain at its bends (turns over 45° after Douglas–Peucker at `tolerance`),
-/// adding a node at each.
-fn split_bends(chains: &mut Vec<Chain>, points: &mut Vec<[f64; 2]>, tolerance: f64) {
+/// adding a node at each. A turn within a bar's half width of a chain's end is where thinning
+/// bends the line into a junction, not a bend of the part.
+fn split_bends(
+    chains: &mut Vec<Chain>,
+    points: &mut Vec<[f64; 2]>,
+    tolerance: f64,
+    half_width: impl Fn([f64; 2]) -> f64,
+) {
     let mut out = Vec::with_capacity(chains.len());
     for (a, b, line) in chains.drain(..) {
         let keep = simplify(&line, tolerance);
@@ -496,7 +503,10 @@ fn split_bends(chains: &mut Vec<Chain>, points: &mut Vec<[f64; 2]>, tolerance: f
             let (p, q, r) = (line[w[0]], line[w[1]], line[w[2]]);
             let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
             let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
-            if cos < std::f64::consts::FRAC_1_SQRT_2 {
+            let (first, end) = (line[0], line[line.len() - 1]);
+            let inside =
+                distance(q, first) > half_width(first) && distance(q, end) > half_width(end);
+            if cos < std::f64::consts::FRAC_1_SQRT_2 && inside {
                 points.push(q);
                 let node = points.len() - 1;
                 out.push((from, node, line[last..=w[1]].to_vec()));
@@ -506,6 +516,72 @@ fn split_bends(chains: &mut Vec<Chain>, points: &mut Vec<[f64; 2]>, tolerance: f
         out.push((from, b, line[last..].to_vec()));
     }
     *chains = out;
+}
+
+/// Moves each node where two or more bars meet to where their centre lines cross: the least
+/// squares point of the lines fitted to its chains, from one to five half widths out (the
+/// thinned cells nearer a node bend towards it). A node with fewer than two such lines, or
+/// whose lines are near parallel, stays.
+fn place_on_centre_lines(
+    points: &mut [[f64; 2]],
+    chains: &[Chain],
+    half_width: impl Fn([f64; 2]) -> f64,
+) {
+    for (k, point) in points.iter_mut().enumerate() {
+        let node = *point;
+        let hw = half_width(node);
+        let lines: Vec<([f64; 2], [f64; 2])> = chains
+            .iter()
+            .filter(|c| c.0 == k || c.1 == k)
+            .filter_map(|c| {
+                let near: Vec<[f64; 2]> =
+                    c.2.iter()
+                        .copied()
+                        .filter(|&p| (hw..=5.0 * hw).contains(&distance(p, node)))
+                        .collect();
+                (near.len() >= 4).then(|| fitted_line(&near))
+            })
+            .collect();
+        if lines.len() < 2 {
+            continue;
+        }
+        // Σ (I − d dᵀ) x = Σ (I − d dᵀ) c.
+        let (mut a, mut b) = ([0.0; 3], [0.0; 2]);
+        for (c, d) in &lines {
+            let m = [1.0 - d[0] * d[0], -d[0] * d[1], 1.0 - d[1] * d[1]];
+            a = [a[0] + m[0], a[1] + m[1], a[2] + m[2]];
+            b = [
+                b[0] + m[0] * c[0] + m[1] * c[1],
+                b[1] + m[1] * c[0] + m[2] * c[1],
+            ];
+        }
+        let det = a[0] * a[2] - a[1] * a[1];
+        if det < 0.25 {
+            continue;
+        }
+        let x = [
+            (a[2] * b[0] - a[1] * b[1]) / det,
+            (a[0] * b[1] - a[1] * b[0]) / det,
+        ];
+        if distance(x, node) < 2.0 * hw {
+            *point = x;
+        }
+    }
+}
+
+/// A point on and the direction of the line through `points` (their principal axis).
+fn fitted_line(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    let n = points.len() as f64;
+    let c = points
+        .iter()
+        .fold([0.0, 0.0], |s, p| [s[0] + p[0] / n, s[1] + p[1] / n]);
+    let (mut xx, mut xy, mut yy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let (x, y) = (p[0] - c[0], p[1] - c[1]);
+        (xx, xy, yy) = (xx + x * x, xy + x * y, yy + y * y);
+    }
+    let angle = 0.5 * (2.0 * xy).atan2(xx - yy);
+    (c, [angle.cos(), angle.sin()])
 }
 
 /// Indices of `line` kept by Douglas–Peucker at `tolerance`.
