@@ -125,6 +125,21 @@ fn a_run_log_cut_anywhere_is_refused_and_nothing_is_written() {
     }
 }
 
+/// Invariant: a log with one flipped bit in a compressed chunk is refused by its CRC before
+/// any record in the chunk is believed (found by the fuzz suite: mcap 0.26's message stream
+/// read a record length of 7.8 EB out of the damaged chunk, tried to allocate it and aborted).
+#[test]
+fn a_chunk_with_a_flipped_bit_is_refused() {
+    let file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../fuzz/corpus/record/flipped_bit.mcap"
+    );
+    let run = knack(&["replay", file]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(err.contains("Chunk CRC failed"), "{err}");
+}
+
 /// A log with `entries` (JSON texts) on /knack/record, as std_msgs/msg/String in CDR.
 fn log_of(entries: &[String]) -> Vec<u8> {
     let mut w = mcap::Writer::new(Cursor::new(Vec::new())).unwrap();

@@ -34,6 +34,11 @@ pub const FRAME: &str = "workpiece";
 const TRAJECTORY_HZ: u32 = 100;
 /// Largest record file read, bytes.
 const MAX_BYTES: u64 = 4 << 30;
+/// Largest chunk a run log may hold once decompressed, bytes (knack writes 1 MiB chunks, and
+/// its largest message, `/trajectory`, is at most [`TRAJECTORY_POSES`] poses).
+const MAX_CHUNK: u64 = 64 << 20;
+/// Most poses `/trajectory` holds: a longer run is decimated further.
+const TRAJECTORY_POSES: u64 = 100_000;
 
 /// One message on [`RECORD_TOPIC`].
 #[derive(Serialize, Deserialize)]
@@ -188,7 +193,8 @@ pub fn encode(record: &RecordFile) -> Result<(Vec<u8>, u64), ReplayError> {
     .map_err(failed)?;
     let mut events = record.events.iter().peekable();
     let mut trajectory = Vec::new();
-    let every = u64::from((params.rate_hz / TRAJECTORY_HZ).max(1));
+    let every = u64::from((params.rate_hz / TRAJECTORY_HZ).max(1))
+        .max(record.ticks.div_ceil(TRAJECTORY_POSES));
     let mut error = None;
     let digest = record.replay(|o| {
         if error.is_some() {
@@ -247,27 +253,14 @@ pub fn read(file: &Path) -> Result<RecordFile, ReplayError> {
             "a JSON record of knack 0.9 or before; records are MCAP run logs now: record the run again".into(),
         ));
     }
-    let stream =
-        mcap::MessageStream::new(&bytes).map_err(|e| refuse(format!("not an MCAP file: {e}")))?;
     let mut record = RecordFile::default();
-    let (mut started, mut ended, mut count) = (false, false, 0usize);
-    for message in stream {
-        let m = message.map_err(|e| {
-            refuse(format!(
-                "a damaged MCAP file after {count} messages (cut short?): {e}"
-            ))
-        })?;
-        count += 1;
-        if m.channel.topic != RECORD_TOPIC {
-            continue;
+    let (mut started, mut ended) = (false, false);
+    let count = messages(&bytes, |topic, tick, data| {
+        if topic != RECORD_TOPIC {
+            return Ok(());
         }
-        let at = |what: String| {
-            refuse(format!(
-                "{RECORD_TOPIC} message at tick {}: {what}",
-                m.sequence
-            ))
-        };
-        let text = ros2::read_string(&m.data).map_err(|e| at(e.to_string()))?;
+        let at = |what: String| format!("{RECORD_TOPIC} message at tick {tick}: {what}");
+        let text = ros2::read_string(data).map_err(|e| at(e.to_string()))?;
         let entry: Entry = serde_json::from_str(text).map_err(|e| at(e.to_string()))?;
         if ended || started == matches!(entry, Entry::Start { .. }) {
             return Err(at(
@@ -295,13 +288,67 @@ pub fn read(file: &Path) -> Result<RecordFile, ReplayError> {
                 ended = true;
             }
         }
-    }
+        Ok(())
+    })
+    .map_err(refuse)?;
     if !ended {
         return Err(refuse(format!(
             "no {RECORD_TOPIC} end entry in {count} messages: the file stops before the record's end"
         )));
     }
     Ok(record)
+}
+
+/// Hands `visit` each message of MCAP `bytes` (its topic, sequence number and data) in file
+/// order; returns how many there were. Every length is bounded: a record or a chunk over
+/// [`MAX_CHUNK`] is refused, and so is a chunk whose CRC does not match before any record in
+/// it is believed. (mcap 0.26's `MessageStream` sets no bound: a flipped bit in a chunk made it
+/// allocate 7.8 EB and abort.)
+fn messages(
+    bytes: &[u8],
+    mut visit: impl FnMut(&str, u32, &[u8]) -> Result<(), String>,
+) -> Result<usize, String> {
+    use mcap::records::Record;
+    use mcap::sans_io::{LinearReadEvent, LinearReader, LinearReaderOptions};
+    let mut reader = LinearReader::new_with_options(
+        LinearReaderOptions::default()
+            .with_record_length_limit(MAX_CHUNK as usize)
+            .with_prevalidate_chunk_crcs(true),
+    );
+    let (mut rest, mut count) = (bytes, 0usize);
+    let mut topics: std::collections::HashMap<u16, String> = Default::default();
+    let damaged = |count: usize, e: &dyn std::fmt::Display| {
+        format!("a damaged MCAP file after {count} messages (cut short?): {e}")
+    };
+    while let Some(event) = reader.next_event() {
+        match event.map_err(|e| damaged(count, &e))? {
+            LinearReadEvent::ReadRequest(need) => {
+                let n = need.min(rest.len());
+                reader.insert(n).copy_from_slice(&rest[..n]);
+                reader.notify_read(n);
+                rest = &rest[n..];
+            }
+            LinearReadEvent::Record { data, opcode } => {
+                match mcap::parse_record(opcode, data).map_err(|e| damaged(count, &e))? {
+                    Record::Channel(c) => {
+                        topics.insert(c.id, c.topic);
+                    }
+                    Record::Message { header, data } => {
+                        let topic = topics.get(&header.channel_id).ok_or_else(|| {
+                            damaged(
+                                count,
+                                &format!("channel {} was never declared", header.channel_id),
+                            )
+                        })?;
+                        visit(topic, header.sequence, &data)?;
+                        count += 1;
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+    Ok(count)
 }
 
 fn read_capped(file: &Path) -> Result<Vec<u8>, FileError> {
