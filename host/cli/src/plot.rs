@@ -6,6 +6,7 @@
 
 use knack_core::{Output, SegmentClass, Waypoint};
 use knack_formats::{output, Mesh};
+use knack_geometry::skeleton::{NodeKind, Skeleton};
 use knack_learning::eval::Prediction;
 use knack_learning::transfer::{tilt, Along};
 use plotters::coord::Shift;
@@ -325,6 +326,7 @@ fn draw_top_view<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     waypoints: &[Waypoint],
     runs: &[(&str, &Trace)],
+    skeleton: Option<&Skeleton>,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let view = View::of(waypoints);
@@ -355,6 +357,9 @@ fn draw_top_view<DB: DrawingBackend>(
             Circle::new((x, y), 2, class_color(w.segment).filled())
         }))
         .map_err(e)?;
+    if let Some(s) = skeleton {
+        draw_skeleton(&mut chart, s, &view)?;
+    }
     for (i, (name, t)) in runs.iter().enumerate() {
         let color = RUN_COLORS[i % RUN_COLORS.len()];
         chart
@@ -368,7 +373,7 @@ fn draw_top_view<DB: DrawingBackend>(
                 PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
             });
     }
-    if runs.is_empty() {
+    if runs.is_empty() && skeleton.is_none() {
         return Ok(());
     }
     chart
@@ -377,6 +382,47 @@ fn draw_top_view<DB: DrawingBackend>(
         .border_style(BLACK)
         .draw()
         .map_err(e)?;
+    Ok(())
+}
+
+/// The skeleton's edges (grey) and nodes: edge nodes black squares, crossings magenta
+/// triangles, in the top view's projection.
+fn draw_skeleton<DB: DrawingBackend>(
+    chart: &mut ChartContext<
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf32, plotters::coord::types::RangedCoordf32>,
+    >,
+    skeleton: &Skeleton,
+    view: &View,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let at = |k: usize| view.project(skeleton.point(&skeleton.nodes[k]));
+    chart
+        .draw_series(skeleton.edges.iter().map(|&[a, b]| {
+            PathElement::new(vec![at(a), at(b)], RGBColor(120, 120, 120).stroke_width(2))
+        }))
+        .map_err(e)?;
+    let magenta = RGBColor(200, 0, 200);
+    let [edges, crossings] = skeleton.counts();
+    let nodes = |kind: NodeKind| {
+        (0..skeleton.nodes.len()).filter(move |&k| skeleton.nodes[k].kind() == kind)
+    };
+    chart
+        .draw_series(
+            nodes(NodeKind::Edge).map(|k| {
+                EmptyElement::at(at(k)) + Rectangle::new([(-6, -6), (6, 6)], BLACK.filled())
+            }),
+        )
+        .map_err(e)?
+        .label(format!("skeleton: {edges} edge nodes (degree ≤ 2)"))
+        .legend(|(x, y)| Rectangle::new([(x + 5, y - 4), (x + 13, y + 4)], BLACK.filled()));
+    chart
+        .draw_series(
+            nodes(NodeKind::Crossing).map(|k| TriangleMarker::new(at(k), 9, magenta.filled())),
+        )
+        .map_err(e)?
+        .label(format!("{crossings} crossings (degree ≥ 3)"))
+        .legend(move |(x, y)| TriangleMarker::new((x + 9, y), 6, magenta.filled()));
     Ok(())
 }
 
@@ -396,7 +442,7 @@ impl Figure for PathAndRuns<'_> {
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
         let (left, right) = root.split_horizontally(800);
-        draw_top_view(&left, self.waypoints, self.runs)?;
+        draw_top_view(&left, self.waypoints, self.runs, None)?;
         draw_speed_and_tilt(&right, self.runs)
     }
 }
@@ -423,6 +469,7 @@ struct Segments<'a> {
     title: &'a str,
     waypoints: &'a [Waypoint],
     mesh: Option<&'a Mesh>,
+    skeleton: Option<&'a Skeleton>,
 }
 
 fn class_color(c: SegmentClass) -> RGBColor {
@@ -442,7 +489,7 @@ impl Figure for Segments<'_> {
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
         let (left, right) = root.split_horizontally(850);
-        draw_top_view(&left, self.waypoints, &[])?;
+        draw_top_view(&left, self.waypoints, &[], self.skeleton)?;
         draw_3d(&right, self.waypoints, self.mesh)
     }
 }
@@ -514,19 +561,21 @@ fn draw_3d<DB: DrawingBackend>(
 }
 
 /// Each waypoint coloured by its segment class: seen along the path's axis of least extent
-/// (on a flat part, from above), and in 3D over the mesh when one is given.
+/// (on a flat part, from above) with the part's skeleton when one is given, and in 3D over
+/// the mesh when one is given.
 pub fn segments(
     file: &Path,
     title: &str,
     waypoints: &[Waypoint],
-    mesh: Option<&Mesh>,
+    part: Option<(&Mesh, &Skeleton)>,
 ) -> Result<(), PlotError> {
     render(
         file,
         &Segments {
             title,
             waypoints,
-            mesh,
+            mesh: part.map(|p| p.0),
+            skeleton: part.map(|p| p.1).filter(|s| !s.nodes.is_empty()),
         },
     )
 }

@@ -39,11 +39,24 @@ impl Node {
     }
 }
 
-/// Nodes and the edges between them.
-#[derive(Clone, Debug, Default, PartialEq)]
+/// Nodes and the edges between them, in the plan spanned by two axes of the part's frame.
+#[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
     pub nodes: Vec<Node>,
     pub edges: Vec<[usize; 2]>,
+    /// The part's axes (0 x, 1 y, 2 z) that a node's two coordinates are along.
+    pub axes: [usize; 2],
+}
+
+impl Default for Skeleton {
+    /// No nodes, in the x-y plan.
+    fn default() -> Self {
+        Self {
+            nodes: Vec::new(),
+            edges: Vec::new(),
+            axes: [0, 1],
+        }
+    }
 }
 
 /// Why a mesh has no skeleton.
@@ -102,7 +115,27 @@ impl Skeleton {
     pub fn of_mesh(mesh: &Mesh, cell: f64) -> Result<Self, SkeletonError> {
         let raster = Raster::section(mesh, cell)?;
         let thin = raster.thinned();
-        Ok(thin.graph(&raster))
+        let mut skeleton = thin.graph(&raster);
+        skeleton.axes = raster.axes;
+        Ok(skeleton)
+    }
+
+    /// A node's position in the part's frame, 0 along the axis the plan leaves out.
+    pub fn point(&self, node: &Node) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        p[self.axes[0]] = node.position[0];
+        p[self.axes[1]] = node.position[1];
+        p
+    }
+
+    /// How many nodes of each kind: `[edge, crossing]`.
+    pub fn counts(&self) -> [usize; 2] {
+        let crossings = self
+            .nodes
+            .iter()
+            .filter(|n| n.kind() == NodeKind::Crossing)
+            .count();
+        [self.nodes.len() - crossings, crossings]
     }
 
     fn from_graph(points: &[[f64; 2]], edges: Vec<[usize; 2]>) -> Self {
@@ -118,7 +151,11 @@ impl Skeleton {
                 nodes[k].degree += 1;
             }
         }
-        Self { nodes, edges }
+        Self {
+            nodes,
+            edges,
+            axes: [0, 1],
+        }
     }
 
     /// The plan distance from `p` to the nearest node of each kind (`None`: no such node).
@@ -178,6 +215,8 @@ fn crossing(a: &Segment, b: &Segment) -> Option<[f64; 2]> {
 /// A boolean raster of the plan.
 #[derive(Clone)]
 struct Raster {
+    /// The part's axes along the raster's columns and rows.
+    axes: [usize; 2],
     nx: usize,
     ny: usize,
     origin: [f64; 2],
@@ -255,6 +294,7 @@ impl Raster {
             }
         }
         Ok(Self {
+            axes: [u, v],
             nx,
             ny,
             origin,
@@ -664,15 +704,6 @@ mod tests {
     use super::*;
     use crate::workpiece::{workpiece, Family};
 
-    fn kinds(s: &Skeleton) -> (usize, usize) {
-        let crossings = s
-            .nodes
-            .iter()
-            .filter(|n| n.kind() == NodeKind::Crossing)
-            .count();
-        (s.nodes.len() - crossings, crossings)
-    }
-
     /// The plan of a window with one bar each way: 4 corners (degree 2), 4 T-junctions and one
     /// cross (degree 3 and 4).
     #[test]
@@ -687,7 +718,7 @@ mod tests {
             Rect::new(0.0, 0.37, w, 0.43),
         ];
         let s = Skeleton::of_bars(&rects);
-        assert_eq!(kinds(&s), (4, 5), "{s:?}");
+        assert_eq!(s.counts(), [4, 5], "{s:?}");
         let mut degrees: Vec<usize> = s.nodes.iter().map(|n| n.degree).collect();
         degrees.sort_unstable();
         assert_eq!(degrees, [2, 2, 2, 2, 3, 3, 3, 3, 4]);

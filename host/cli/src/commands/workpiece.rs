@@ -52,10 +52,11 @@ pub fn run(args: Args) -> Result<()> {
             args.seed,
             kinds(&part)
         );
-        crate::plot::segments(plot, &title, &truth, Some(&part.mesh))?;
+        crate::plot::segments(plot, &title, &truth, Some((&part.mesh, &part.skeleton)))?;
     }
+    let [edges, crossings] = part.skeleton.counts();
     eprintln!(
-        "workpiece: {} {}: {} triangles, {} strokes ({}), {} waypoints -> {}",
+        "workpiece: {} {}: {} triangles, {} strokes ({}), {} waypoints, skeleton of {edges} edge nodes and {crossings} crossings -> {}",
         args.family,
         args.seed,
         part.mesh.triangles.len(),
