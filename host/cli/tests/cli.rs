@@ -1,6 +1,9 @@
 //! The `knack` binary on real files: good input runs, bad input is refused with the file, line
 //! and column named, and nothing is written.
 
+mod common;
+
+use common::l_path_csv;
 use std::path::Path;
 use std::process::{Command, Output};
 
@@ -9,21 +12,6 @@ fn knack(args: &[&str]) -> Output {
         .args(args)
         .output()
         .expect("knack runs")
-}
-
-fn l_path_csv(dir: &Path) -> String {
-    let mut rows = vec!["x,y,z,qw,qx,qy,qz,stroke,segment".to_string()];
-    for i in 0..=100 {
-        let class = if i > 90 { "corner" } else { "straight" };
-        rows.push(format!("{},0,0,0,1,0,0,0,{class}", i as f32 * 0.002));
-    }
-    for i in 1..=100 {
-        let class = if i < 10 { "corner" } else { "straight" };
-        rows.push(format!("0.2,{},0,0,1,0,0,0,{class}", i as f32 * 0.002));
-    }
-    let file = dir.join("path.csv");
-    std::fs::write(&file, rows.join("\n") + "\n").unwrap();
-    file.to_string_lossy().into_owned()
 }
 
 fn write(dir: &Path, name: &str, text: &str) -> String {

@@ -3,6 +3,9 @@
 //! JSON kind are refused with the reason and nothing is written. The damaged logs are made
 //! here with the `mcap` crate, not by knack.
 
+mod common;
+
+use common::l_path_csv;
 use std::collections::BTreeMap;
 use std::io::Cursor;
 use std::path::Path;
@@ -21,22 +24,6 @@ fn ok(run: &Output) -> String {
     let err = String::from_utf8_lossy(&run.stderr).into_owned();
     assert!(run.status.success(), "{err}");
     err
-}
-
-/// An L of two 0.2 m strokes' worth of 2 mm steps, with its corner tagged.
-fn l_path_csv(dir: &Path) -> String {
-    let mut rows = vec!["x,y,z,qw,qx,qy,qz,stroke,segment".to_string()];
-    for i in 0..=100 {
-        let class = if i > 90 { "corner" } else { "straight" };
-        rows.push(format!("{},0,0,0,1,0,0,0,{class}", i as f32 * 0.002));
-    }
-    for i in 1..=100 {
-        let class = if i < 10 { "corner" } else { "straight" };
-        rows.push(format!("0.2,{},0,0,1,0,0,0,{class}", i as f32 * 0.002));
-    }
-    let file = dir.join("path.csv");
-    std::fs::write(&file, rows.join("\n") + "\n").unwrap();
-    file.to_string_lossy().into_owned()
 }
 
 const RULES: &str = r#"{"rules":[{"kind":"velocity_scale","target":"corner","value":0.5},
