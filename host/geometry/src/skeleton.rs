@@ -158,6 +158,19 @@ impl Skeleton {
         }
     }
 
+    /// For each point of the part's frame, the plan distance to the nearest node of each kind
+    /// (`[edge, crossing]`, metres; infinite where the skeleton has no such node): the
+    /// per-waypoint tags a proximity rule reads.
+    pub fn proximity(&self, points: impl IntoIterator<Item = [f64; 3]>) -> Vec<[f32; 2]> {
+        points
+            .into_iter()
+            .map(|p| {
+                let d = self.distances([p[self.axes[0]], p[self.axes[1]]]);
+                d.map(|d| d.map_or(f32::INFINITY, |d| d as f32))
+            })
+            .collect()
+    }
+
     /// The plan distance from `p` to the nearest node of each kind (`None`: no such node).
     pub fn distances(&self, p: [f64; 2]) -> [Option<f64>; 2] {
         let nearest = |kind: NodeKind| {
@@ -803,6 +816,47 @@ mod tests {
                 &format!("seed {seed}"),
             );
         }
+    }
+
+    /// Invariant: a window's strokes run along its bars, so every node of its skeleton has a
+    /// waypoint within 1.5 mm in plan (the path's 2 mm spacing), by the proximity tags; a
+    /// freeform part, with no skeleton, tags every waypoint infinitely far.
+    #[test]
+    fn every_window_node_has_a_waypoint_on_it() {
+        for seed in 0..10 {
+            let part = workpiece(Family::Window, seed);
+            let path = part.path();
+            let points = path.iter().map(|w| w.position.map(f64::from).into());
+            let tags = part.skeleton.proximity(points);
+            assert_eq!(tags.len(), path.len());
+            for kind in [0, 1] {
+                let present = part.skeleton.counts()[kind] > 0;
+                let nearest = tags.iter().map(|t| t[kind]).fold(f32::INFINITY, f32::min);
+                assert_eq!(
+                    nearest < 0.0015,
+                    present,
+                    "seed {seed}, kind {kind}: {nearest}"
+                );
+            }
+            // Each node in turn: the waypoint nearest it.
+            for n in &part.skeleton.nodes {
+                let near = path
+                    .iter()
+                    .map(|w| distance([w.position.x as f64, w.position.y as f64], n.position))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    near < 0.0015,
+                    "seed {seed}: {n:?} is {near} m from the path"
+                );
+            }
+        }
+        let free = workpiece(Family::Freeform, 3);
+        let tags = free
+            .skeleton
+            .proximity(free.path().iter().map(|w| w.position.map(f64::from).into()));
+        assert!(tags
+            .iter()
+            .all(|t| t[0].is_infinite() && t[1].is_infinite()));
     }
 
     #[test]
