@@ -90,28 +90,27 @@ impl Cdr {
         }
     }
 
-    pub fn u32(&mut self, v: u32) -> &mut Self {
-        self.align(4);
-        self.0.extend_from_slice(&v.to_le_bytes());
+    /// A primitive's little-endian bytes, aligned to its size.
+    fn primitive<const N: usize>(&mut self, bytes: [u8; N]) -> &mut Self {
+        self.align(N);
+        self.0.extend_from_slice(&bytes);
         self
+    }
+
+    pub fn u32(&mut self, v: u32) -> &mut Self {
+        self.primitive(v.to_le_bytes())
     }
 
     pub fn i32(&mut self, v: i32) -> &mut Self {
-        self.align(4);
-        self.0.extend_from_slice(&v.to_le_bytes());
-        self
+        self.primitive(v.to_le_bytes())
     }
 
     pub fn f32(&mut self, v: f32) -> &mut Self {
-        self.align(4);
-        self.0.extend_from_slice(&v.to_le_bytes());
-        self
+        self.primitive(v.to_le_bytes())
     }
 
     pub fn f64(&mut self, v: f64) -> &mut Self {
-        self.align(8);
-        self.0.extend_from_slice(&v.to_le_bytes());
-        self
+        self.primitive(v.to_le_bytes())
     }
 
     /// A string: its length with the terminating NUL, its bytes, the NUL.

@@ -506,6 +506,12 @@ impl Raster {
 
 type Chain = (usize, usize, Vec<[f64; 2]>);
 
+/// The cosine of the turn at `q` between the steps p → q and q → r.
+fn turn_cos(p: [f64; 2], q: [f64; 2], r: [f64; 2]) -> f64 {
+    let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
+    (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]))
+}
+
 fn length(line: &[[f64; 2]]) -> f64 {
     line.windows(2).map(|w| distance(w[0], w[1])).sum()
 }
@@ -553,9 +559,8 @@ fn split_bends(
         let mut from = a;
         let mut last = 0;
         for w in keep.windows(3) {
-            let (p, q, r) = (line[w[0]], line[w[1]], line[w[2]]);
-            let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
-            let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
+            let q = line[w[1]];
+            let cos = turn_cos(line[w[0]], q, line[w[2]]);
             let (first, end) = (line[0], line[line.len() - 1]);
             let inside =
                 distance(q, first) > half_width(first) && distance(q, end) > half_width(end);
@@ -679,13 +684,11 @@ impl Skeleton {
                 let [x, y] = around[..] else {
                     return false;
                 };
-                let (p, q, r) = (
+                let cos = turn_cos(
                     self.nodes[x].position,
                     self.nodes[k].position,
                     self.nodes[y].position,
                 );
-                let (u, v) = ([q[0] - p[0], q[1] - p[1]], [r[0] - q[0], r[1] - q[1]]);
-                let cos = (u[0] * v[0] + u[1] * v[1]) / (u[0].hypot(u[1]) * v[0].hypot(v[1]));
                 x != y && cos > std::f64::consts::FRAC_1_SQRT_2
             });
             let Some(k) = straight else {
