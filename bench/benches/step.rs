@@ -34,6 +34,7 @@ fn staircase<const N: usize>(arms: usize) -> Box<Path<N>> {
             orientation: down,
             stroke: 0,
             segment,
+            proximity: Proximity::NONE,
         })
         .unwrap();
     }

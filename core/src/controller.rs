@@ -4,7 +4,7 @@ use crate::body::{BodyState, Dynamics, Wrench};
 use crate::digest::Fnv64;
 use crate::geometry::{rotation_vector, Pose, Quat, Vec3};
 use crate::params::{ControlParams, ParamError};
-use crate::path::{Path, SegmentClass};
+use crate::path::{Path, Proximity, SegmentClass};
 use crate::pursuit::{Cursor, Lookahead};
 use crate::rules::{Effect, RuleMask, RuleSet};
 use nalgebra::Quaternion;
@@ -30,6 +30,9 @@ pub struct Output {
     pub stroke: u16,
     /// Which rules of the rule set acted.
     pub rules_acted: RuleMask,
+    /// The tagged node distances the proximity rules read this tick: the progress point's
+    /// nearer waypoint's ([`Proximity::NONE`] in transit and when done).
+    pub proximity: Proximity,
     /// The last stroke's end has been reached; the tool holds it.
     pub done: bool,
     /// The waypoint the tool is at or heading for: the start of the segment its progress lies
@@ -172,7 +175,8 @@ impl Controller {
             .cursor
             .lookahead(path, &p, &self.origin, self.params.lookahead);
         let effect = rules.effect(look.segment);
-        let wrench = self.wrench(&tilted(&look, &effect), &effect);
+        let (force_scale, acted) = rules.force_scale(&effect, &look.proximity);
+        let wrench = self.wrench(&tilted(&look, &effect), &effect, force_scale);
         self.cursor
             .advance(path, &look, &p, self.params.arrival_tolerance);
         self.state = self.state.advance(&self.dynamics, &wrench, self.dt);
@@ -192,7 +196,8 @@ impl Controller {
             },
             segment: look.segment,
             stroke: look.stroke,
-            rules_acted: effect.acted,
+            rules_acted: acted,
+            proximity: look.proximity,
             done: look.done,
             waypoint: self.cursor.waypoint(),
             stalled: !look.done && self.cursor.still_ticks() > self.stall_limit(rules),
@@ -208,10 +213,12 @@ impl Controller {
         self.stall.1
     }
 
-    /// PD force (world frame) and torque (tool frame) toward `target`, scaled by the effort
-    /// rule. The torque acts on the rotation vector of q⁻¹ q_target, the orientation error seen
-    /// from the tool: the world-frame error rotvec(q_target q⁻¹) expressed in the tool frame.
-    fn wrench(&self, target: &Pose, effect: &Effect) -> Wrench {
+    /// PD force (world frame) and torque (tool frame) toward `target`: the force's drive
+    /// scaled by `force_scale` (the velocity or proximity rule in force), the torque's by the
+    /// velocity rule. The torque acts on the rotation vector of q⁻¹ q_target, the orientation
+    /// error seen from the tool: the world-frame error rotvec(q_target q⁻¹) expressed in the
+    /// tool frame.
+    fn wrench(&self, target: &Pose, effect: &Effect, force_scale: f32) -> Wrench {
         let scale = effect.effort_scale;
         let p = &self.params;
         let s = &self.state;
@@ -223,7 +230,7 @@ impl Controller {
         let drive = (target.position - s.position) * p.kp_linear;
         let turn = rotation_vector(&error) * p.kp_angular;
         Wrench {
-            force: drive * scale - s.velocity * p.kd_linear,
+            force: drive * force_scale - s.velocity * p.kd_linear,
             torque: turn * scale - s.angular_velocity * self.turn_damping(effect.damping_gain),
         }
     }
@@ -259,6 +266,8 @@ impl Fnv64 {
         ]);
         self.write(&o.stroke.to_le_bytes());
         self.write(&o.waypoint.to_le_bytes());
+        self.write_f32(o.proximity.edge);
+        self.write_f32(o.proximity.crossing);
     }
 }
 

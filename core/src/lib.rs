@@ -2,7 +2,8 @@
 //!
 //! The real-time half of knack: a fixed-rate controller that follows a planned, segment-tagged
 //! path by pure pursuit on a lookahead pose, applies the active execution rules of the segment
-//! class found at the lookahead (velocity scaling, orientation offset), and drives a rigid body
+//! class found at the lookahead (velocity scaling, orientation offset) and of the tool's tagged
+//! proximity to the workpiece's skeleton nodes (force scaling), and drives a rigid body
 //! (mass, inertia, viscous damping) with a PD wrench integrated by RK4.
 //!
 //! `#![no_std]`, no allocator, no `unsafe`, no panics; constant work per tick; the same bits on
@@ -23,8 +24,8 @@
 //! 100 m).
 //!
 //! ```
-//! use knack_core::{ControlParams, Controller, Path, Quat, Rule, RuleKind, RuleSet, SegmentClass,
-//!                  Target, Vec3, Waypoint};
+//! use knack_core::{ControlParams, Controller, Path, Proximity, Quat, Rule, RuleKind, RuleSet,
+//!                  SegmentClass, Target, Vec3, Waypoint};
 //!
 //! // A 10 cm straight stroke at 2 mm spacing, tool pointing along -Z.
 //! let down = Quat::from_axis_angle(&Vec3::x_axis(), core::f32::consts::PI);
@@ -33,8 +34,9 @@
 //!     orientation: down,
 //!     stroke: 0,
 //!     segment: SegmentClass::Straight,
+//!     proximity: Proximity::NONE, // untagged: no skeleton node near
 //! }))?;
-//! let rules = RuleSet::new(&[Rule { kind: RuleKind::VelocityScale, target: Target::Straight, value: 1.5 }])?;
+//! let rules = RuleSet::new(&[Rule::new(RuleKind::VelocityScale, Target::Straight, 1.5)])?;
 //! let mut controller = Controller::at_start(ControlParams::default(), &path)?;
 //! let mut out = controller.step(&path, &rules);
 //! while !out.done {
@@ -71,8 +73,10 @@ pub use digest::Fnv64;
 pub use geometry::{angle_between, axis_angle, nlerp, rotation_vector, Pose, Quat, Vec3};
 pub use params::{ControlParams, ParamError, RigidBody, FIELDS};
 pub use path::{
-    checked_pose, Path, PathError, PoseFault, SegmentClass, Waypoint, MAX_COORDINATE_M,
+    checked_pose, Path, PathError, PoseFault, Proximity, SegmentClass, Waypoint, MAX_COORDINATE_M,
     MIN_SPACING_M, UNIT_QUATERNION_TOLERANCE,
 };
 pub use pursuit::MAX_SEARCH;
-pub use rules::{Effect, Rule, RuleError, RuleKind, RuleMask, RuleSet, Target, MAX_RULES};
+pub use rules::{
+    Effect, Rule, RuleError, RuleKind, RuleMask, RuleSet, Target, MAX_RULES, MAX_THRESHOLD_M,
+};

@@ -27,6 +27,73 @@ impl SegmentClass {
     }
 }
 
+/// A waypoint's distances, in the workpiece's plan, to the nearest skeleton node of each type,
+/// metres: tagged before execution (like the segment class), read by proximity rules with no
+/// geometry work in the tick. Infinite where the part has no node of that type, or the path
+/// was not tagged.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(from = "FarAsNull", into = "FarAsNull"))]
+pub struct Proximity {
+    /// To the nearest node of degree 2 or less (a bar's end or bend).
+    pub edge: f32,
+    /// To the nearest node of degree 3 or more (where bars meet).
+    pub crossing: f32,
+}
+
+impl Proximity {
+    /// No node near: no proximity rule acts.
+    pub const NONE: Proximity = Proximity {
+        edge: f32::INFINITY,
+        crossing: f32::INFINITY,
+    };
+
+    /// True when some node is at a finite distance: the waypoint was tagged from a skeleton.
+    pub fn is_tagged(&self) -> bool {
+        self.edge.is_finite() || self.crossing.is_finite()
+    }
+
+    /// True when both distances are non-negative and not NaN (infinity is allowed).
+    pub fn is_valid(&self) -> bool {
+        self.edge >= 0.0 && self.crossing >= 0.0
+    }
+}
+
+impl Default for Proximity {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+/// [`Proximity`] as JSON can hold it: an infinite distance is `null`.
+#[cfg(feature = "serde")]
+#[derive(Clone, Copy, serde::Serialize, serde::Deserialize)]
+struct FarAsNull {
+    edge: Option<f32>,
+    crossing: Option<f32>,
+}
+
+#[cfg(feature = "serde")]
+impl From<FarAsNull> for Proximity {
+    fn from(p: FarAsNull) -> Self {
+        Self {
+            edge: p.edge.unwrap_or(f32::INFINITY),
+            crossing: p.crossing.unwrap_or(f32::INFINITY),
+        }
+    }
+}
+
+#[cfg(feature = "serde")]
+impl From<Proximity> for FarAsNull {
+    fn from(p: Proximity) -> Self {
+        let finite = |d: f32| d.is_finite().then_some(d);
+        Self {
+            edge: finite(p.edge),
+            crossing: finite(p.crossing),
+        }
+    }
+}
+
 /// One pose of a planned path.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
@@ -39,6 +106,9 @@ pub struct Waypoint {
     pub stroke: u16,
     /// Class of the path around this waypoint.
     pub segment: SegmentClass,
+    /// Distances to the workpiece's skeleton nodes ([`Proximity::NONE`] when untagged).
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub proximity: Proximity,
 }
 
 /// Why a waypoint was refused. `index` is the waypoint's position in the path (0-based).
@@ -76,6 +146,11 @@ pub enum PathError {
         /// Waypoint index.
         index: usize,
     },
+    /// A proximity distance is negative or NaN.
+    Proximity {
+        /// Waypoint index.
+        index: usize,
+    },
 }
 
 impl core::fmt::Display for PathError {
@@ -98,6 +173,10 @@ impl core::fmt::Display for PathError {
             PathError::OutOfRange { index } => {
                 write!(f, "waypoint {index}: more than 1 km from the origin")
             }
+            PathError::Proximity { index } => write!(
+                f,
+                "waypoint {index}: a node distance is negative or NaN (infinite means none)"
+            ),
         }
     }
 }
@@ -177,7 +256,7 @@ impl Node {
     }
 }
 
-/// A planned path of at most `N` waypoints. Memory: `N` × 40 bytes plus a few words.
+/// A planned path of at most `N` waypoints. Memory: `N` × 48 bytes plus a few words.
 ///
 /// Build it with [`Path::push`] or [`Path::from_waypoints`]; every waypoint is validated as it
 /// comes in, so a `Path` that exists is one the controller can run.
@@ -358,6 +437,8 @@ impl Fnv64 {
         self.write_f32s(w.orientation.coords.iter());
         self.write(&w.stroke.to_le_bytes());
         self.write(&[w.segment as u8]);
+        self.write_f32(w.proximity.edge);
+        self.write_f32(w.proximity.crossing);
     }
 }
 
@@ -367,6 +448,9 @@ fn validated(mut w: Waypoint, index: usize) -> Result<Waypoint, PathError> {
         PoseFault::OutOfRange => PathError::OutOfRange { index },
         PoseFault::NotUnitQuaternion => PathError::NotUnitQuaternion { index },
     })?;
+    if !w.proximity.is_valid() {
+        return Err(PathError::Proximity { index });
+    }
     Ok(w)
 }
 

@@ -25,7 +25,7 @@
 //! controller holds that pose and reports `done`.
 
 use crate::geometry::{nlerp, Pose, Vec3};
-use crate::path::{Node, Path, SegmentClass};
+use crate::path::{Node, Path, Proximity, SegmentClass};
 
 /// Most segments the nearest-point or lookahead search advances in one tick.
 pub const MAX_SEARCH: u32 = 16;
@@ -106,6 +106,9 @@ pub(crate) struct Lookahead {
     pub(crate) reference: Pose,
     /// Class at the lookahead point (None in transit and when done).
     pub(crate) segment: Option<SegmentClass>,
+    /// The tagged node distances at the progress point's nearer waypoint ([`Proximity::NONE`]
+    /// in transit and when done).
+    pub(crate) proximity: Proximity,
     /// Unit path tangent at the lookahead point (zero where there is none).
     pub(crate) tangent: Vec3,
     /// Stroke being followed or approached.
@@ -316,11 +319,21 @@ impl Cursor {
             } else {
                 b.waypoint.segment
             }),
+            proximity: self.progress_proximity(path),
             tangent: chord * a.inverse_length,
             stroke: a.waypoint.stroke,
             gate: at_end.then_some(pb),
             done: false,
         })
+    }
+
+    /// The node distances tagged on the progress segment's waypoint nearer the progress point.
+    fn progress_proximity<const N: usize>(&self, path: &Path<N>) -> Proximity {
+        match path.segment(self.near) {
+            Some((a, b)) if self.along * a.inverse_length >= 0.5 => b.waypoint.proximity,
+            Some((a, _)) => a.waypoint.proximity,
+            None => Proximity::NONE,
+        }
     }
 
     /// Moves the progress point to the point nearest `p` between it and the lookahead point.
@@ -509,6 +522,7 @@ impl Cursor {
                 orientation: dest.waypoint.orientation,
             },
             segment: None,
+            proximity: Proximity::NONE,
             tangent: if length > 1e-9 {
                 line / length
             } else {
@@ -535,6 +549,7 @@ fn on_node(n: &Node, origin: &Vec3) -> Lookahead {
             orientation: n.waypoint.orientation,
         },
         segment: Some(n.waypoint.segment),
+        proximity: n.waypoint.proximity,
         tangent: Vec3::zeros(),
         stroke: n.waypoint.stroke,
         gate: None,
@@ -549,6 +564,7 @@ fn hold_at(hold: &Pose, origin: &Vec3, stroke: u16) -> Lookahead {
             orientation: hold.orientation,
         },
         segment: None,
+        proximity: Proximity::NONE,
         tangent: Vec3::zeros(),
         stroke,
         gate: None,

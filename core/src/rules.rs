@@ -1,12 +1,16 @@
-//! The rule vocabulary: an activation condition (a segment class) plus an override of either the
-//! control effort (velocity) or the target (orientation). A new rule kind is one variant of
-//! [`RuleKind`] and one arm in [`Effect::add`].
+//! The rule vocabulary: an activation condition (a segment class, or the tool's proximity to a
+//! skeleton node of the workpiece) plus an override of either the control effort (velocity,
+//! force near a node) or the target (orientation). A new rule kind is one variant of
+//! [`RuleKind`] and one arm in [`Effect::add`] or [`Reach`].
 
-use crate::path::SegmentClass;
+use crate::path::{Proximity, SegmentClass};
 use heapless::Vec;
 
 /// Most rules a [`RuleSet`] holds.
 pub const MAX_RULES: usize = 8;
+
+/// Largest proximity threshold accepted, metres.
+pub const MAX_THRESHOLD_M: f32 = 1.0;
 
 /// What a rule overrides.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -22,13 +26,18 @@ pub enum RuleKind {
     /// `z × t` (tool axis cross path tangent): positive values lean the spray direction forward,
     /// toward the direction of travel (a push angle), negative values drag.
     OrientationOffset,
+    /// Scales the driving (proportional) term of the force, not the torque, by `value`
+    /// (dimensionless, 0.1..=3.0) while the tool is closer than `threshold` metres to a
+    /// skeleton node of the target's type (`edge` or `crossing`), read from the distances the
+    /// path's waypoints were tagged with.
+    ProximityScale,
 }
 
 impl RuleKind {
     /// Valid range of `value`, inclusive.
     pub fn range(self) -> (f32, f32) {
         match self {
-            RuleKind::VelocityScale => (0.1, 3.0),
+            RuleKind::VelocityScale | RuleKind::ProximityScale => (0.1, 3.0),
             RuleKind::OrientationOffset => (-0.6, 0.6),
         }
     }
@@ -36,7 +45,7 @@ impl RuleKind {
     /// The value that leaves execution unchanged.
     pub fn neutral(self) -> f32 {
         match self {
-            RuleKind::VelocityScale => 1.0,
+            RuleKind::VelocityScale | RuleKind::ProximityScale => 1.0,
             RuleKind::OrientationOffset => 0.0,
         }
     }
@@ -46,6 +55,18 @@ impl RuleKind {
         match self {
             RuleKind::VelocityScale => "velocity_scale",
             RuleKind::OrientationOffset => "orientation_offset",
+            RuleKind::ProximityScale => "proximity_scale",
+        }
+    }
+
+    /// The targets the kind takes: segment classes, or node types for a proximity rule;
+    /// `none` for all.
+    pub fn targets(self) -> [Target; 3] {
+        match self {
+            RuleKind::VelocityScale | RuleKind::OrientationOffset => {
+                [Target::Straight, Target::Corner, Target::None]
+            }
+            RuleKind::ProximityScale => [Target::Edge, Target::Crossing, Target::None],
         }
     }
 }
@@ -60,6 +81,10 @@ pub enum Target {
     Straight,
     /// Corner segments.
     Corner,
+    /// Near a skeleton node of degree 2 or less (a bar's end or bend): proximity rules only.
+    Edge,
+    /// Near a skeleton node of degree 3 or more (where bars meet): proximity rules only.
+    Crossing,
     /// No segment: the rule is inactive.
     None,
 }
@@ -77,12 +102,15 @@ impl Target {
         match self {
             Target::Straight => "straight",
             Target::Corner => "corner",
+            Target::Edge => "edge",
+            Target::Crossing => "crossing",
             Target::None => "none",
         }
     }
 }
 
-/// One rule: when the segment at the lookahead is `target`, apply `kind` with `value`.
+/// One rule: when the segment at the lookahead is `target` (or, for a proximity rule, while
+/// the tool is within `threshold` of a node of type `target`), apply `kind` with `value`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Rule {
@@ -92,6 +120,9 @@ pub struct Rule {
     pub target: Target,
     /// Its parameter, in the kind's unit.
     pub value: f32,
+    /// A proximity rule's reach, metres (0..=[`MAX_THRESHOLD_M`]); 0 for the other kinds.
+    #[cfg_attr(feature = "serde", serde(default))]
+    pub threshold: f32,
 }
 
 /// What was wrong with a rule; `index` is its position in the rule list.
@@ -117,6 +148,25 @@ pub enum RuleError {
         min: f32,
         /// Largest valid value.
         max: f32,
+    },
+    /// The target is not one the kind takes ([`RuleKind::targets`]).
+    WrongTarget {
+        /// Position of the rule in the list.
+        index: usize,
+        /// Its kind.
+        kind: RuleKind,
+        /// The target given.
+        target: Target,
+    },
+    /// A proximity rule's threshold is NaN, negative or beyond [`MAX_THRESHOLD_M`], or another
+    /// kind's is not 0.
+    Threshold {
+        /// Position of the rule in the list.
+        index: usize,
+        /// Its kind.
+        kind: RuleKind,
+        /// The threshold given, metres.
+        threshold: f32,
     },
     /// More than [`MAX_RULES`] rules.
     TooMany {
@@ -154,6 +204,36 @@ impl core::fmt::Display for RuleError {
                 "rule {index} ({}): value {value} is outside {min}..={max}",
                 kind.name()
             ),
+            RuleError::WrongTarget {
+                index,
+                kind,
+                target,
+            } => {
+                let [a, b, c] = kind.targets().map(Target::name);
+                write!(
+                    f,
+                    "rule {index} ({}): target {} is not one of {a}, {b}, {c}",
+                    kind.name(),
+                    target.name()
+                )
+            }
+            RuleError::Threshold {
+                index,
+                kind: RuleKind::ProximityScale,
+                threshold,
+            } => write!(
+                f,
+                "rule {index} (proximity_scale): threshold {threshold} m is outside 0..={MAX_THRESHOLD_M} m"
+            ),
+            RuleError::Threshold {
+                index,
+                kind,
+                threshold,
+            } => write!(
+                f,
+                "rule {index} ({}): threshold {threshold} given; only proximity_scale rules take one",
+                kind.name()
+            ),
             RuleError::TooMany { max } => write!(f, "more than {max} rules"),
             RuleError::Duplicate {
                 index,
@@ -171,8 +251,47 @@ impl core::fmt::Display for RuleError {
 }
 
 impl Rule {
-    /// Checks the value against the kind's range.
+    /// A rule with no threshold (a velocity or orientation rule).
+    pub const fn new(kind: RuleKind, target: Target, value: f32) -> Self {
+        Self {
+            kind,
+            target,
+            value,
+            threshold: 0.0,
+        }
+    }
+
+    /// A proximity rule: force × `factor` within `threshold` metres of a `target` node.
+    pub const fn proximity(target: Target, factor: f32, threshold: f32) -> Self {
+        Self {
+            kind: RuleKind::ProximityScale,
+            target,
+            value: factor,
+            threshold,
+        }
+    }
+
+    /// Checks the target against the kind's, the value against the kind's range and the
+    /// threshold against the kind's.
     pub fn validate(&self, index: usize) -> Result<(), RuleError> {
+        if !self.kind.targets().contains(&self.target) {
+            return Err(RuleError::WrongTarget {
+                index,
+                kind: self.kind,
+                target: self.target,
+            });
+        }
+        let threshold_ok = match self.kind {
+            RuleKind::ProximityScale => (0.0..=MAX_THRESHOLD_M).contains(&self.threshold),
+            _ => self.threshold == 0.0,
+        };
+        if !threshold_ok {
+            return Err(RuleError::Threshold {
+                index,
+                kind: self.kind,
+                threshold: self.threshold,
+            });
+        }
         let (min, max) = self.kind.range();
         if !self.value.is_finite() {
             return Err(RuleError::NotFinite {
@@ -266,8 +385,49 @@ impl Effect {
                 self.tilt += rule.value;
                 self.acted = self.acted.with(index);
             }
+            // Proximity rules act through the set's reaches, not a class's effect.
+            RuleKind::ProximityScale => {}
         }
         self
+    }
+}
+
+/// A proximity rule as the tick reads it: its force factor, its threshold (0: no rule, since
+/// the tagged distances are never negative) and its bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Reach {
+    factor: f32,
+    within: f32,
+    bit: RuleMask,
+}
+
+impl Reach {
+    const NONE: Reach = Reach {
+        factor: 1.0,
+        within: 0.0,
+        bit: RuleMask(0),
+    };
+
+    fn of(rules: &[Rule], target: Target) -> Self {
+        rules
+            .iter()
+            .enumerate()
+            .find(|(_, r)| r.kind == RuleKind::ProximityScale && r.target == target)
+            .map_or(Self::NONE, |(i, r)| Reach {
+                factor: r.value,
+                within: r.threshold,
+                bit: RuleMask::default().with(i),
+            })
+    }
+
+    /// The factor and bit in force at `distance`: this rule's when it reaches that far and
+    /// deviates from 1 more than `scale`, else `scale` and `acted` unchanged.
+    fn over(self, distance: f32, scale: f32, acted: RuleMask) -> (f32, RuleMask) {
+        if distance < self.within && (self.factor - 1.0).abs() > (scale - 1.0).abs() {
+            (self.factor, self.bit)
+        } else {
+            (scale, acted)
+        }
     }
 }
 
@@ -288,6 +448,8 @@ pub struct RuleSet {
     rules: Vec<Rule, MAX_RULES>,
     straight: Effect,
     corner: Effect,
+    edge: Reach,
+    crossing: Reach,
 }
 
 impl Default for RuleSet {
@@ -303,6 +465,8 @@ impl RuleSet {
             rules: Vec::new(),
             straight: Effect::NEUTRAL,
             corner: Effect::NEUTRAL,
+            edge: Reach::NONE,
+            crossing: Reach::NONE,
         }
     }
 
@@ -331,6 +495,8 @@ impl RuleSet {
         }
         set.straight = set.effect_on(SegmentClass::Straight);
         set.corner = set.effect_on(SegmentClass::Corner);
+        set.edge = Reach::of(&set.rules, Target::Edge);
+        set.crossing = Reach::of(&set.rules, Target::Crossing);
         Ok(set)
     }
 
@@ -349,11 +515,29 @@ impl RuleSet {
     }
 
     /// The smallest speed factor any segment runs at: the least velocity scale acting on a
-    /// class, or 1 if none slows one down.
+    /// class or proximity factor acting near a node, or 1 if none slows one down.
     pub fn slowest_factor(&self) -> f32 {
+        let near = [self.edge, self.crossing].map(|r| if r.within > 0.0 { r.factor } else { 1.0 });
         [self.straight.effort_scale, self.corner.effort_scale]
             .into_iter()
+            .chain(near)
             .fold(1.0, f32::min)
+    }
+
+    /// The factor on the force's driving term, and the rules acting, where the tool's tagged
+    /// distances are `near` and its segment's effect is `effect`: per quantity the largest
+    /// deviation from 1 wins and rules never compound, so the force takes the class's
+    /// velocity scale or a proximity factor, whichever is farther from 1 (the torque keeps the
+    /// velocity scale). Two comparisons a reach: constant work per tick.
+    pub fn force_scale(&self, effect: &Effect, near: &Proximity) -> (f32, RuleMask) {
+        let (factor, bit) = self.edge.over(near.edge, 1.0, RuleMask(0));
+        let (factor, bit) = self.crossing.over(near.crossing, factor, bit);
+        if (factor - 1.0).abs() > (effect.effort_scale - 1.0).abs() {
+            // The class's rules still act (on the torque, the tilt) when a proximity wins.
+            (factor, RuleMask(effect.acted.0 | bit.0))
+        } else {
+            (effect.effort_scale, effect.acted)
+        }
     }
 
     /// The combined effect on a segment; `None` (transit, hold) is always neutral.

@@ -1,13 +1,14 @@
 //! The built-in scenario shared by the firmware example and `knack scenario`: an L path of 301
 //! waypoints (two 0.3 m arms at 2 mm spacing, tool pointing down, corner-tagged within 20 mm of
-//! the bend), a velocity rule on straights and a tilt on corners, run for [`TICKS`] ticks at
-//! 1 kHz. Both sides fold every output sample into one FNV-1a digest; equal digests mean equal
-//! bits on every tick.
+//! the bend, tagged with its distances to a plan skeleton of three edge nodes and one
+//! crossing), a velocity rule on straights, a tilt on corners, and a proximity rule for each
+//! node type, run for [`TICKS`] ticks at 1 kHz. Both sides fold every output sample into one
+//! FNV-1a digest; equal digests mean equal bits on every tick.
 
 use crate::digest::Fnv64;
 use crate::geometry::{Quat, Vec3};
 use crate::params::ControlParams;
-use crate::path::{Path, PathError, SegmentClass, Waypoint};
+use crate::path::{Path, PathError, Proximity, SegmentClass, Waypoint};
 use crate::rules::{Rule, RuleError, RuleKind, RuleSet, Target};
 use crate::{Controller, Output, ParamError};
 use core::fmt::{self, Write};
@@ -34,6 +35,16 @@ pub enum ScenarioError {
     Params(ParamError),
 }
 
+/// The plan's edge nodes: the path's two ends and its bend.
+const EDGES: [[f32; 2]; 3] = [[0.0, 0.0], [0.3, 0.0], [0.3, 0.3]];
+/// The plan's crossing: a bar meeting the second arm half-way.
+const CROSSING: [f32; 2] = [0.3, 0.15];
+
+/// Plan distance from `p` to the node at `n`, metres.
+fn plan_distance(p: &Vec3, n: [f32; 2]) -> f32 {
+    libm::hypotf(p.x - n[0], p.y - n[1])
+}
+
 /// The scenario's path: +X for 0.3 m, then +Y for 0.3 m, at z = 0, tool +Z pointing down.
 pub fn path() -> Result<Path<WAYPOINTS>, ScenarioError> {
     let down = Quat::from_axis_angle(&Vec3::x_axis(), core::f32::consts::PI);
@@ -54,24 +65,37 @@ pub fn path() -> Result<Path<WAYPOINTS>, ScenarioError> {
             orientation: down,
             stroke: 0,
             segment,
+            proximity: Proximity {
+                edge: EDGES
+                    .iter()
+                    .map(|&n| plan_distance(&position, n))
+                    .fold(f32::INFINITY, f32::min),
+                crossing: plan_distance(&position, CROSSING),
+            },
         }
     };
     Path::from_waypoints((0..WAYPOINTS).map(waypoint)).map_err(ScenarioError::Path)
 }
 
-/// Velocity ×1.8 on straights, a 0.25 rad push angle on corners.
+/// Velocity ×1.8 on straights, a 0.25 rad push angle on corners, force ×0.5 within 30 mm of
+/// an edge node (it wins at the bend, where no velocity rule acts, and loses to the straights'
+/// ×1.8 at the ends) and ×2.5 within 20 mm of the crossing (where it beats the ×1.8).
 pub fn rules() -> Result<RuleSet, ScenarioError> {
     RuleSet::new(&[
         Rule {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: 1.8,
+            threshold: 0.0,
         },
         Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::Corner,
             value: 0.25,
+            threshold: 0.0,
         },
+        Rule::proximity(Target::Edge, 0.5, 0.03),
+        Rule::proximity(Target::Crossing, 2.5, 0.02),
     ])
     .map_err(ScenarioError::Rules)
 }
@@ -123,7 +147,7 @@ impl Report {
             let segment = o.segment.map_or("none", |s| s.name());
             writeln!(
                 w,
-                "sample tick={} x={} y={} z={} speed={} segment={} rules=0b{:02b} bits={:08x}{:08x}{:08x}{:08x}",
+                "sample tick={} x={} y={} z={} speed={} segment={} rules=0b{:04b} bits={:08x}{:08x}{:08x}{:08x}",
                 o.tick,
                 p.x,
                 p.y,

@@ -190,6 +190,7 @@ fn rules(d: &mut Draw) -> Vec<Rule> {
             kind: RuleKind::VelocityScale,
             target: target(d),
             value,
+            threshold: 0.0,
         });
     }
     if d.chance(0.5) {
@@ -198,6 +199,7 @@ fn rules(d: &mut Draw) -> Vec<Rule> {
             kind: RuleKind::OrientationOffset,
             target: target(d),
             value,
+            threshold: 0.0,
         });
     }
     out
@@ -239,6 +241,7 @@ fn build(strokes: &[Stroke], offset: Vec3, rules: &[Rule]) -> Case {
                 } else {
                     SegmentClass::Straight
                 },
+                proximity: Proximity::NONE,
             });
         }
         mark.bends.extend([0.0, arc]);
@@ -547,6 +550,7 @@ fn full_reversals_under_a_slow_corner_rule_finish_far_out() {
                 kind: RuleKind::VelocityScale,
                 target: Target::Corner,
                 value: d.range(0.1, 0.9),
+                threshold: 0.0,
             }];
             let case = build(&[two_legs(180.0, 0.0)], offset, &rules);
             check(
@@ -574,6 +578,7 @@ fn slow_strokes_finish_anywhere_within_100_m_and_run_alike() {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: 0.2,
+            threshold: 0.0,
         }];
         let line = || Stroke {
             points: (0..=500)
@@ -621,6 +626,7 @@ fn a_stroke_at_the_path_capacity_finishes_slowly_far_out() {
                 kind: RuleKind::VelocityScale,
                 target: Target::Straight,
                 value: 0.2,
+                threshold: 0.0,
             }],
         );
         check(&case, "32.8 m at 0.2 x nominal from x = -50 m");

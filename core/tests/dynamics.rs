@@ -129,6 +129,7 @@ fn long_run() -> Vec<Output> {
                 orientation: down(),
                 stroke,
                 segment,
+                proximity: Proximity::NONE,
             })
             .unwrap();
         }
@@ -183,6 +184,7 @@ fn wp(x: f32, stroke: u16) -> Waypoint {
         orientation: down(),
         stroke,
         segment: SegmentClass::Straight,
+        proximity: Proximity::NONE,
     }
 }
 

@@ -90,6 +90,7 @@ fn strokes_run_in_order_with_transits_between() {
                 orientation: down(),
                 stroke,
                 segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
             })
             .unwrap();
         }
@@ -143,6 +144,7 @@ fn a_new_path_starts_with_a_transit_from_where_the_body_is() {
             orientation: down(),
             stroke: 0,
             segment: SegmentClass::Corner,
+            proximity: Proximity::NONE,
         })
         .unwrap();
     }
@@ -192,6 +194,7 @@ fn a_velocity_rule_scales_the_steady_speed_by_its_factor_on_any_robot() {
                 kind: RuleKind::VelocityScale,
                 target: Target::Straight,
                 value: k,
+                threshold: 0.0,
             }])
             .unwrap();
             let out = run(&path, &rules, robot, 1_000_000);

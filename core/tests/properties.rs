@@ -52,6 +52,7 @@ fn arb_path() -> impl Strategy<Value = Path<512>> {
                     orientation,
                     stroke,
                     segment,
+                    proximity: Proximity::NONE,
                 });
             }
             path
@@ -68,12 +69,14 @@ fn arb_rules() -> impl Strategy<Value = RuleSet> {
         (target.clone(), 0.1f32..=3.0).prop_map(|(target, value)| Rule {
             kind: RuleKind::VelocityScale,
             target,
-            value
+            value,
+            threshold: 0.0,
         }),
         (target, -0.6f32..=0.6).prop_map(|(target, value)| Rule {
             kind: RuleKind::OrientationOffset,
             target,
-            value
+            value,
+            threshold: 0.0,
         }),
     ];
     // At most one active rule per kind and target (a second is refused, tests/rules.rs).

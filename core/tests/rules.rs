@@ -196,6 +196,7 @@ fn no_rule_set_passes_a_kinds_range() {
                     kind,
                     target: targets[(next() % 3) as usize],
                     value: lo - 0.1 + (hi - lo + 0.2) * u,
+                    threshold: 0.0,
                 }
             })
             .collect();
@@ -225,11 +226,13 @@ fn no_rule_set_passes_a_kinds_range() {
             kind: RuleKind::OrientationOffset,
             target: Target::Straight,
             value: 0.6,
+            threshold: 0.0,
         },
         Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::Straight,
             value: 0.6,
+            threshold: 0.0,
         },
     ]);
     assert_eq!(
@@ -267,11 +270,13 @@ fn invalid_rules_are_refused_with_the_rule_named() {
                 kind: RuleKind::VelocityScale,
                 target: Target::Straight,
                 value: 1.0,
+                threshold: 0.0,
             },
             Rule {
                 kind,
                 target: Target::Corner,
                 value,
+                threshold: 0.0,
             },
         ])
     };
@@ -301,6 +306,7 @@ fn invalid_rules_are_refused_with_the_rule_named() {
         kind: RuleKind::VelocityScale,
         target: Target::None,
         value: 1.0,
+        threshold: 0.0,
     }; MAX_RULES + 1];
     assert_eq!(
         RuleSet::new(&many),

@@ -6,30 +6,32 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use knack_core::{
-    checked_pose, ControlParams, Output, Pose, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target,
-    Vec3, Waypoint, MAX_RULES,
+    checked_pose, ControlParams, Output, Pose, Proximity, Quat, Rule, RuleKind, RuleSet,
+    SegmentClass, Target, Vec3, Waypoint, MAX_RULES,
 };
 
 /// Wire format version carried by every message.
-pub const FORMAT: u32 = 4;
+pub const FORMAT: u32 = 5;
 /// Waypoints per path chunk.
 pub const CHUNK: usize = 256;
 
-/// One rule. `kind`: 0 velocity scale, 1 orientation offset; `target`: 0 straight, 1 corner,
-/// 2 none (inactive).
+/// One rule. `kind`: 0 velocity scale, 1 orientation offset, 2 proximity scale; `target`:
+/// 0 straight, 1 corner, 2 none (inactive), 3 edge, 4 crossing; `threshold`: a proximity
+/// rule's reach, metres (0 for the other kinds).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireRule/4")]
+#[type_name("knack::WireRule/5")]
 pub struct WireRule {
     pub kind: u32,
     pub target: u32,
     pub value: f32,
+    pub threshold: f32,
 }
 
 /// A complete rule set with its sequence number (which the controller logs when it applies it).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RuleSetMessage/4")]
+#[type_name("knack::RuleSetMessage/5")]
 pub struct RuleSetMessage {
     pub format: u32,
     /// Rules used out of `rules`.
@@ -40,21 +42,25 @@ pub struct RuleSetMessage {
     pub rules: [WireRule; MAX_RULES],
 }
 
-/// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner.
+/// One waypoint. `orientation` is (w, x, y, z); `segment`: 0 straight, 1 corner; `edge` and
+/// `crossing`: the tagged distances to the nearest skeleton node of each type, metres
+/// (infinite: none).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::WireWaypoint/4")]
+#[type_name("knack::WireWaypoint/5")]
 pub struct WireWaypoint {
     pub position: [f32; 3],
     pub orientation: [f32; 4],
     pub stroke: u32,
     pub segment: u32,
+    pub edge: f32,
+    pub crossing: f32,
 }
 
 /// Chunk `index` of `chunks` of tagged path `path_id` (`total` waypoints in all).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, PartialEq, ZeroCopySend)]
-#[type_name("knack::PathChunk/4")]
+#[type_name("knack::PathChunk/5")]
 pub struct PathChunk {
     pub format: u32,
     pub index: u32,
@@ -84,7 +90,7 @@ pub mod fault {
 /// What the controller did this tick; published every tick.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Telemetry/4")]
+#[type_name("knack::Telemetry/5")]
 pub struct Telemetry {
     pub format: u32,
     /// [`fault`] bits.
@@ -121,6 +127,10 @@ pub struct Telemetry {
     pub rejected: u32,
     /// Angle between the tool axis and the untilted reference's, rad.
     pub tilt: f32,
+    /// The node distances the proximity rules read this tick, metres (infinite: none, and
+    /// in transit, when done and while idle).
+    pub edge_distance: f32,
+    pub crossing_distance: f32,
     pub reserved: u32,
 }
 
@@ -128,7 +138,7 @@ pub struct Telemetry {
 /// checks it against its own before it sends anything.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::RobotMessage/4")]
+#[type_name("knack::RobotMessage/5")]
 pub struct RobotMessage {
     pub format: u32,
     pub rate_hz: u32,
@@ -143,7 +153,7 @@ pub struct RobotMessage {
 /// host's path: a restarted controller resumes from there instead of starting the path over.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, PartialEq, ZeroCopySend)]
-#[type_name("knack::Heartbeat/4")]
+#[type_name("knack::Heartbeat/5")]
 pub struct Heartbeat {
     pub format: u32,
     /// The waypoint a resumed run goes on from ([`Telemetry::next_waypoint`]).
@@ -256,19 +266,25 @@ fn check_format(format: u32) -> Result<(), WireError> {
     }
 }
 
+const KINDS: [RuleKind; 3] = [
+    RuleKind::VelocityScale,
+    RuleKind::OrientationOffset,
+    RuleKind::ProximityScale,
+];
+const TARGETS: [Target; 5] = [
+    Target::Straight,
+    Target::Corner,
+    Target::None,
+    Target::Edge,
+    Target::Crossing,
+];
+
 fn kind_code(kind: RuleKind) -> u32 {
-    match kind {
-        RuleKind::VelocityScale => 0,
-        RuleKind::OrientationOffset => 1,
-    }
+    KINDS.iter().position(|&k| k == kind).unwrap_or(0) as u32
 }
 
 fn target_code(target: Target) -> u32 {
-    match target {
-        Target::Straight => 0,
-        Target::Corner => 1,
-        Target::None => 2,
-    }
+    TARGETS.iter().position(|&t| t == target).unwrap_or(2) as u32
 }
 
 fn segment_code(segment: Option<SegmentClass>) -> u32 {
@@ -302,6 +318,7 @@ impl RuleSetMessage {
                 kind: kind_code(r.kind),
                 target: target_code(r.target),
                 value: r.value,
+                threshold: r.threshold,
             };
         }
         m
@@ -318,22 +335,20 @@ impl RuleSetMessage {
         })?;
         let mut rules = heapless::Vec::<Rule, MAX_RULES>::new();
         for (index, w) in wire.iter().enumerate() {
-            let kind = match w.kind {
-                0 => RuleKind::VelocityScale,
-                1 => RuleKind::OrientationOffset,
-                code => return Err(WireError::Kind { index, code }),
-            };
-            let target = match w.target {
-                0 => Target::Straight,
-                1 => Target::Corner,
-                2 => Target::None,
-                code => return Err(WireError::Target { index, code }),
-            };
+            let kind = *KINDS.get(w.kind as usize).ok_or(WireError::Kind {
+                index,
+                code: w.kind,
+            })?;
+            let target = *TARGETS.get(w.target as usize).ok_or(WireError::Target {
+                index,
+                code: w.target,
+            })?;
             // Cannot overflow: `wire` has at most MAX_RULES entries.
             let _ = rules.push(Rule {
                 kind,
                 target,
                 value: w.value,
+                threshold: w.threshold,
             });
         }
         RuleSet::new(&rules).map_err(WireError::Rule)
@@ -348,6 +363,8 @@ impl WireWaypoint {
             orientation: [q.w, q.i, q.j, q.k],
             stroke: u32::from(w.stroke),
             segment: segment_code(Some(w.segment)),
+            edge: w.proximity.edge,
+            crossing: w.proximity.crossing,
         }
     }
 
@@ -368,6 +385,11 @@ impl WireWaypoint {
             orientation: knack_core::Quat::new_unchecked(nalgebra::Quaternion::new(w, x, y, z)),
             stroke,
             segment,
+            // Checked by the path too: a negative or NaN distance is refused there.
+            proximity: Proximity {
+                edge: self.edge,
+                crossing: self.crossing,
+            },
         })
     }
 }
@@ -455,6 +477,8 @@ impl Telemetry {
             run,
             loop_tick,
             segment: 2,
+            edge_distance: f32::INFINITY,
+            crossing_distance: f32::INFINITY,
             ..Self::default()
         };
         if let Some(o) = output {
@@ -470,6 +494,8 @@ impl Telemetry {
             t.done = u32::from(o.done);
             t.waypoint = o.waypoint;
             t.tilt = knack_core::angle_between(&o.pose.tool_axis(), &o.reference.tool_axis());
+            t.edge_distance = o.proximity.edge;
+            t.crossing_distance = o.proximity.crossing;
         }
         t
     }

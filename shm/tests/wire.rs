@@ -1,21 +1,14 @@
 //! Conversions between wire messages and core types: round trips, and every kind of bad message
 //! rejected with its reason.
 
-use knack_core::{Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
+use knack_core::{Proximity, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
 use knack_shm::{PathAssembler, PathChunk, RuleSetMessage, WireError, CHUNK, FORMAT};
 
 fn rules() -> RuleSet {
     RuleSet::new(&[
-        Rule {
-            kind: RuleKind::VelocityScale,
-            target: Target::Corner,
-            value: 0.5,
-        },
-        Rule {
-            kind: RuleKind::OrientationOffset,
-            target: Target::Straight,
-            value: -0.3,
-        },
+        Rule::new(RuleKind::VelocityScale, Target::Corner, 0.5),
+        Rule::new(RuleKind::OrientationOffset, Target::Straight, -0.3),
+        Rule::proximity(Target::Crossing, 0.7, 0.045),
     ])
     .expect("valid rules")
 }
@@ -31,6 +24,15 @@ fn line(n: usize) -> Vec<Waypoint> {
             } else {
                 SegmentClass::Straight
             },
+            // Tagged near a node every 40 waypoints, untagged (infinite) in every third stroke.
+            proximity: if (i / 300) % 3 == 2 {
+                Proximity::NONE
+            } else {
+                Proximity {
+                    edge: 0.002 * (i % 40) as f32,
+                    crossing: 0.001 * (i % 77) as f32,
+                }
+            },
         })
         .collect()
 }
@@ -38,7 +40,17 @@ fn line(n: usize) -> Vec<Waypoint> {
 #[test]
 fn a_rule_set_round_trips() {
     let m = RuleSetMessage::new(7, &rules(), 123);
-    assert_eq!((m.format, m.count, m.sequence), (FORMAT, 2, 7));
+    assert_eq!((m.format, m.count, m.sequence), (FORMAT, 3, 7));
+    assert_eq!(
+        FORMAT, 5,
+        "docs/wire.md: proximity rules and distances came in format 5"
+    );
+    use knack_shm::{WireRule, WireWaypoint};
+    use std::mem::size_of;
+    assert_eq!(size_of::<WireRule>(), 16, "docs/wire.md");
+    assert_eq!(size_of::<RuleSetMessage>(), 152, "docs/wire.md");
+    assert_eq!(size_of::<WireWaypoint>(), 44, "docs/wire.md");
+    assert_eq!(size_of::<PathChunk>(), 32 + 44 * CHUNK, "docs/wire.md");
     assert_eq!(m.rule_set().expect("valid").rules(), rules().rules());
 }
 
@@ -81,10 +93,46 @@ fn bad_rule_messages_are_rejected_with_their_reason() {
         Some(WireError::Kind { index: 1, code: 9 })
     );
     let mut m = good;
-    m.rules[0].target = 3;
+    m.rules[0].target = 5;
     assert_eq!(
         m.rule_set().err(),
-        Some(WireError::Target { index: 0, code: 3 })
+        Some(WireError::Target { index: 0, code: 5 })
+    );
+    // A known target of another kind: an edge for a velocity rule, a corner for a proximity one.
+    let mut m = good;
+    m.rules[0].target = 3;
+    assert_eq!(
+        m.rule_set().unwrap_err().to_string(),
+        "rule 0 (velocity_scale): target edge is not one of straight, corner, none"
+    );
+    let mut m = good;
+    m.rules[2].target = 1;
+    assert!(m.rule_set().is_err());
+    // A proximity rule's threshold: NaN, negative, beyond 1 m; and one on a velocity rule.
+    for t in [f32::NAN, -0.02, 1.5] {
+        let mut m = good;
+        m.rules[2].threshold = t;
+        assert!(matches!(
+            m.rule_set(),
+            Err(WireError::Rule(knack_core::RuleError::Threshold {
+                index: 2,
+                ..
+            }))
+        ));
+    }
+    let mut m = good;
+    m.rules[0].threshold = 0.05;
+    assert!(m
+        .rule_set()
+        .unwrap_err()
+        .to_string()
+        .contains("only proximity_scale rules take one"));
+    // A message of the format before proximity rules (4) is refused, with the reason.
+    let mut m = good;
+    m.format = 4;
+    assert_eq!(
+        m.rule_set().unwrap_err().to_string(),
+        "format 4, this build speaks 5"
     );
     let mut m = good;
     m.count = 9;
@@ -157,6 +205,16 @@ fn a_bad_chunk_discards_the_partial_path_and_keeps_the_last_good_one() {
     let mut code = chunks[0];
     code.waypoints[0].segment = 7;
     assert_eq!(a.push(&code), Err(WireError::Segment { index: 0, code: 7 }));
+    for d in [f32::NAN, -1e-3] {
+        let mut near = chunks[0];
+        near.waypoints[4].crossing = d;
+        assert_eq!(
+            a.push(&near),
+            Err(WireError::Path(knack_core::PathError::Proximity {
+                index: 4
+            }))
+        );
+    }
     let mut q = chunks[0];
     q.waypoints[2].orientation = [2.0, 0.0, 0.0, 0.0];
     assert_eq!(
@@ -182,7 +240,7 @@ fn a_robot_round_trips_and_a_bad_one_is_rejected_with_its_reason() {
     use knack_core::ControlParams;
     use knack_shm::{RobotMessage, Telemetry};
     assert_eq!(std::mem::size_of::<RobotMessage>(), 72, "docs/wire.md");
-    assert_eq!(std::mem::size_of::<Telemetry>(), 136, "docs/wire.md");
+    assert_eq!(std::mem::size_of::<Telemetry>(), 144, "docs/wire.md");
     let mut robot = ControlParams {
         kp_linear: 1600.0,
         ..ControlParams::default()

@@ -55,6 +55,7 @@ fn path_load_rules_and_100k_steps_allocate_nothing() {
         } else {
             SegmentClass::Straight
         },
+        proximity: Proximity::NONE,
     });
     let path: Path<2048> = Path::from_waypoints(waypoints).unwrap();
     let rules = RuleSet::new(&[
@@ -62,11 +63,13 @@ fn path_load_rules_and_100k_steps_allocate_nothing() {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: 2.0,
+            threshold: 0.0,
         },
         Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::Corner,
             value: 0.3,
+            threshold: 0.0,
         },
     ])
     .unwrap();

@@ -7,7 +7,9 @@
 //! it (a real run of the core over that path).
 
 use anyhow::Result;
-use knack_core::{ControlParams, Controller, Quat, RuleSet, SegmentClass, Vec3, Waypoint};
+use knack_core::{
+    ControlParams, Controller, Proximity, Quat, RuleSet, SegmentClass, Vec3, Waypoint,
+};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{output, path_csv, read_path_csv, read_trajectory_csv};
 use std::time::Instant;
@@ -31,6 +33,7 @@ fn raster(rows: usize) -> Vec<Waypoint> {
                 } else {
                     SegmentClass::Straight
                 },
+                proximity: Proximity::NONE,
             }
         })
         .collect()
@@ -78,7 +81,7 @@ fn main() -> Result<()> {
         assert_eq!(back.len(), rows);
         let t = Instant::now();
         output::write_to(&traj_file, |w| {
-            let mut csv = TrajectoryWriter::new(w, 1000, 1)?;
+            let mut csv = TrajectoryWriter::new(w, 1000, 1, false)?;
             samples.iter().try_for_each(|r| csv.row(r))?;
             csv.finish().map(drop)
         })?;

@@ -11,7 +11,7 @@
 //! `live_latency [SECONDS]` (default 60). Needs `target/release/knack` (cargo build --release).
 
 use anyhow::{ensure, Context, Result};
-use knack_core::{Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
+use knack_core::{Proximity, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint};
 use knack_live::realtime::{now_ns, realtime_setup, RateClock};
 use knack_shm::{drain, refresh, send, Bus, Heartbeat, PathChunk, RuleSetMessage};
 use std::process::{Command, Stdio};
@@ -56,11 +56,13 @@ fn main() -> Result<()> {
             kind: RuleKind::VelocityScale,
             target: Target::Corner,
             value: 0.5,
+            threshold: 0.0,
         }])?,
         RuleSet::new(&[Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::Straight,
             value: 0.3,
+            threshold: 0.0,
         }])?,
     ];
     let started = Instant::now();
@@ -162,6 +164,7 @@ fn loop_path() -> Vec<Waypoint> {
                     } else {
                         SegmentClass::Straight
                     },
+                    proximity: Proximity::NONE,
                 });
             }
         }

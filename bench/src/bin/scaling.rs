@@ -9,7 +9,7 @@
 //! run, so machine noise hits them alike.
 
 use anyhow::{ensure, Context, Result};
-use knack_core::{Quat, SegmentClass, Vec3, Waypoint};
+use knack_core::{Proximity, Quat, SegmentClass, Vec3, Waypoint};
 use knack_formats::{output, path_csv};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -173,6 +173,7 @@ fn raster(points: usize, passes_per_stroke: usize) -> Vec<Waypoint> {
                 orientation: down,
                 stroke: stroke as u16,
                 segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
             }
         })
         .collect()
@@ -186,6 +187,7 @@ fn write_untagged(file: &Path, waypoints: &[Waypoint]) -> Result<()> {
             orientation: w.orientation,
             stroke: w.stroke,
             segment: None,
+            proximity: knack_core::Proximity::NONE,
         })
         .collect();
     output::write_to(file, |o| path_csv::write_planned(o, &planned))?;
@@ -216,6 +218,7 @@ fn cases(dir: &Path, scale: u64, maker: &Path) -> Result<Vec<Case>> {
                 orientation: down,
                 stroke: 0,
                 segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
             })
             .collect();
         write_untagged(&file, &line)?;

@@ -61,6 +61,7 @@ fn path_of(points: &[Vec3]) -> Box<Path<4096>> {
             orientation: down(),
             stroke: 0,
             segment: SegmentClass::Straight,
+            proximity: Proximity::NONE,
         })
         .expect("a valid stroke");
     }
@@ -94,6 +95,7 @@ fn run(points: &[Vec3], turn: (f32, f32), factor: f32) -> Run {
         kind: RuleKind::VelocityScale,
         target: Target::Straight,
         value: factor,
+        threshold: 0.0,
     }])
     .expect("a legal factor");
     let params = ControlParams::default();

@@ -40,6 +40,7 @@ pub fn straight_arc_straight() -> (Path<1024>, [f32; 3]) {
             orientation: down(),
             stroke: 0,
             segment,
+            proximity: Proximity::NONE,
         }
     }))
     .expect("valid path");
@@ -65,6 +66,7 @@ pub fn l_path(arm: f32) -> Path<1024> {
             orientation: down(),
             stroke: 0,
             segment,
+            proximity: Proximity::NONE,
         }
     });
     Path::from_waypoints(waypoints).expect("valid path")
@@ -73,11 +75,7 @@ pub fn l_path(arm: f32) -> Path<1024> {
 pub fn rules(list: &[(RuleKind, Target, f32)]) -> RuleSet {
     let rules: Vec<Rule> = list
         .iter()
-        .map(|&(kind, target, value)| Rule {
-            kind,
-            target,
-            value,
-        })
+        .map(|&(kind, target, value)| Rule::new(kind, target, value))
         .collect();
     RuleSet::new(&rules).expect("valid rules")
 }

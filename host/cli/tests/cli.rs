@@ -451,3 +451,124 @@ fn a_paintnet_object_folder_imports_as_a_part_in_metres_and_segmented() {
     assert!(text.contains("trajectory.txt"), "{text}");
     assert!(!again.exists(), "nothing written");
 }
+
+/// Columns of a CSV file by name, every row parsed as numbers; a segment class as its code (0
+/// straight, 1 corner, 2 none).
+fn columns(file: &Path) -> std::collections::HashMap<String, Vec<f64>> {
+    let text = std::fs::read_to_string(file).unwrap();
+    let mut lines = text.lines();
+    let names: Vec<String> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(str::to_owned)
+        .collect();
+    let mut out: std::collections::HashMap<String, Vec<f64>> =
+        names.iter().map(|n| (n.clone(), Vec::new())).collect();
+    for line in lines {
+        for (name, cell) in names.iter().zip(line.split(',')) {
+            let class = ["straight", "corner", "none"]
+                .iter()
+                .position(|&c| c == cell);
+            let value = class.map_or_else(|| cell.parse().unwrap(), |c| c as f64);
+            out.get_mut(name).unwrap().push(value);
+        }
+    }
+    out
+}
+
+/// A window's path comes tagged with its distances to the skeleton's nodes; simulated with a
+/// proximity rule on crossings, the tool runs at the rule's factor (×0.5) where the distance the
+/// tick read is under the threshold, and exactly as without the rule where it is beyond reach
+/// (by more than the settling distance). The trajectory carries the distances it read.
+#[test]
+fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
+    let dir = tempfile::tempdir().unwrap();
+    let part = dir.path().join("part");
+    let run = knack(&[
+        "workpiece",
+        "--family",
+        "window",
+        "--seed",
+        "3",
+        "--out",
+        part.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let path = part.join("path.csv");
+    let header = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        header.starts_with("x,y,z,qw,qx,qy,qz,stroke,edge_distance,crossing_distance\n"),
+        "{}",
+        header.lines().next().unwrap()
+    );
+    let near = columns(&path)["crossing_distance"].clone();
+    assert!(
+        near.iter().any(|&d| d < 0.01),
+        "a window's strokes pass its crossings"
+    );
+    let simulate = |rules: &str, name: &str| {
+        let rules = write(dir.path(), &format!("{name}.json"), rules);
+        let out = dir.path().join(format!("{name}.csv"));
+        let run = knack(&[
+            "simulate",
+            "--path",
+            path.to_str().unwrap(),
+            "--rules",
+            &rules,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        columns(&out)
+    };
+    let base = simulate(r#"{"rules":[]}"#, "none");
+    let slow = simulate(
+        r#"{"rules":[{"kind":"proximity_scale","target":"crossing","value":0.5,"threshold":0.04}]}"#,
+        "crossing",
+    );
+    let nominal = 0.04;
+    let read = &slow["crossing_distance"];
+    assert!(
+        read.iter().any(|&d| d < 0.04),
+        "the trajectory carries the distances read"
+    );
+    // On straights, settled well inside the reach: 0.5 × nominal; beyond it (by twice the
+    // reach) both runs move alike.
+    let mean_speed = |run: &std::collections::HashMap<String, Vec<f64>>,
+                      keep: &dyn Fn(f64) -> bool| {
+        let speeds: Vec<f64> = (0..run["speed"].len())
+            .filter(|&i| keep(run["crossing_distance"][i]) && run["segment"][i] == 0.0)
+            .map(|i| run["speed"][i])
+            .collect();
+        assert!(speeds.len() > 1000, "{} samples", speeds.len());
+        speeds.iter().sum::<f64>() / speeds.len() as f64
+    };
+    // (Within 10 mm of a crossing the strokes turn, and the base run slows down too.)
+    let band = |d: f64| (0.01..0.025).contains(&d);
+    let inside = mean_speed(&slow, &band) / mean_speed(&base, &band);
+    assert!(
+        (inside - 0.5).abs() < 0.03,
+        "{inside} of the speed without the rule near crossings"
+    );
+    let (far_slow, far_base) = (
+        mean_speed(&slow, &|d| d > 0.08 && d.is_finite()),
+        mean_speed(&base, &|d| d > 0.08 && d.is_finite()),
+    );
+    assert!(
+        (far_slow / far_base - 1.0).abs() < 0.01,
+        "{far_slow} against {far_base} m/s away from crossings"
+    );
+    assert!(
+        (mean_speed(&base, &band) / nominal - 1.0).abs() < 0.03,
+        "no rule, no slowing"
+    );
+}

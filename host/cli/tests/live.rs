@@ -335,6 +335,7 @@ fn garbage_and_hostile_messages_are_rejected_counted_and_change_nothing() {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: 2.0,
+            threshold: 0.0,
         }])
         .expect("rules"),
         0,
@@ -356,6 +357,7 @@ fn garbage_and_hostile_messages_are_rejected_counted_and_change_nothing() {
         orientation: knack_core::Quat::identity(),
         stroke: 0,
         segment: knack_core::SegmentClass::Straight,
+        proximity: knack_core::Proximity::NONE,
     };
     let mut chunk = PathChunk::split(42, &[wp, wp])[0];
     chunk.waypoints[1].position[0] = f32::INFINITY;

@@ -10,7 +10,7 @@
 use crate::text::quoted;
 use crate::trajectory_csv::finite_columns;
 use crate::{FileError, PlannedWaypoint};
-use knack_core::{Quat, Vec3};
+use knack_core::{Proximity, Quat, Vec3};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 use std::path::Path;
 
@@ -69,6 +69,7 @@ pub fn read_maskplanner(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> 
             orientation: q,
             stroke: stroke as u16,
             segment: None,
+            proximity: Proximity::NONE,
         });
     }
     if out.is_empty() {

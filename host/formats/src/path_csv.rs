@@ -1,15 +1,61 @@
-//! Path CSV: `x,y,z,qw,qx,qy,qz,stroke[,segment]`, metres, quaternion w-first, one row per
-//! waypoint, strokes in order. A missing `segment` column means "segment it for me".
+//! Path CSV: `x,y,z,qw,qx,qy,qz,stroke[,segment][,edge_distance,crossing_distance]`, metres,
+//! quaternion w-first, one row per waypoint, strokes in order. A missing `segment` column means
+//! "segment it for me"; missing distance columns mean "no skeleton node tagged" (`inf`).
 
 use crate::text::{self, fields, push_u64, quoted, Cells, Columns};
 use crate::FileError;
-use knack_core::{Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
+use knack_core::{Proximity, Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
 use std::io::Write;
 use std::path::Path;
 
 /// The path CSV's columns before the optional `segment`.
 pub const PATH_COLUMNS: [&str; 8] = ["x", "y", "z", "qw", "qx", "qy", "qz", "stroke"];
+/// The optional last two columns: each waypoint's plan distance to the nearest skeleton node of
+/// degree 2 or less and of degree 3 or more, metres (`inf`: none).
+pub const DISTANCE_COLUMNS: [&str; 2] = ["edge_distance", "crossing_distance"];
+
+/// Which optional columns a path CSV has.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Layout {
+    segment: bool,
+    distances: bool,
+}
+
+impl Layout {
+    fn of(names: &[&[u8]]) -> Option<Self> {
+        let (pose, rest) = names.split_at_checked(PATH_COLUMNS.len())?;
+        if !same_names(pose) {
+            return None;
+        }
+        let (segment, rest) = match rest {
+            [b"segment", rest @ ..] => (true, rest),
+            rest => (false, rest),
+        };
+        let distances = match rest {
+            [] => false,
+            [a, b] if [*a, *b] == DISTANCE_COLUMNS.map(str::as_bytes) => true,
+            _ => return None,
+        };
+        Some(Self { segment, distances })
+    }
+
+    fn width(self) -> usize {
+        PATH_COLUMNS.len() + usize::from(self.segment) + 2 * usize::from(self.distances)
+    }
+
+    fn names(self) -> String {
+        let mut names = PATH_COLUMNS.join(",");
+        if self.segment {
+            names.push_str(",segment");
+        }
+        if self.distances {
+            names.push(',');
+            names.push_str(&DISTANCE_COLUMNS.join(","));
+        }
+        names
+    }
+}
 
 /// A waypoint as planned: its segment class may not be decided yet.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -18,6 +64,8 @@ pub struct PlannedWaypoint {
     pub orientation: Quat,
     pub stroke: u16,
     pub segment: Option<SegmentClass>,
+    /// Distances to the skeleton's nodes ([`Proximity::NONE`] where the file has none).
+    pub proximity: Proximity,
 }
 
 impl PlannedWaypoint {
@@ -28,6 +76,7 @@ impl PlannedWaypoint {
             orientation: self.orientation,
             stroke: self.stroke,
             segment,
+            proximity: self.proximity,
         }
     }
 }
@@ -38,10 +87,9 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
     let header = text::lines_of(&text).next().map_or(&[][..], |(_, l)| l);
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
     let names: Vec<&[u8]> = fields(header, b',').collect();
-    let has_segment = match names.as_slice() {
-        [rest @ .., b"segment"] if same_names(rest) => true,
-        n if same_names(n) => false,
-        _ => {
+    let layout = match Layout::of(&names) {
+        Some(layout) => layout,
+        None => {
             let found: Vec<String> = names
                 .iter()
                 .map(|n| String::from_utf8_lossy(n).into_owned())
@@ -50,20 +98,19 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
                 file,
                 1,
                 format!(
-                    "header must be {} [,segment], found {}",
+                    "header must be {} [,segment] [,{}], found {}",
                     PATH_COLUMNS.join(","),
+                    DISTANCE_COLUMNS.join(","),
                     text::quoted(found.join(",").as_bytes()).trim_matches('"')
                 ),
             ));
         }
     };
-    let width = PATH_COLUMNS.len() + usize::from(has_segment);
     let pieces = text::read_pieces(&text, start, 2, |lines| {
         let mut rows = Vec::new();
         for (number, line) in lines {
             if !line.trim_ascii().is_empty() {
-                let r = row(line, width, has_segment)
-                    .map_err(|what| FileError::invalid(file, number, what))?;
+                let r = row(line, layout).map_err(|what| FileError::invalid(file, number, what))?;
                 rows.push(r);
             }
         }
@@ -96,7 +143,7 @@ fn same_names(names: &[&[u8]]) -> bool {
 }
 
 /// One row: the fields checked in column order, the first bad one named.
-fn row(line: &[u8], width: usize, has_segment: bool) -> Result<PlannedWaypoint, String> {
+fn row(line: &[u8], layout: Layout) -> Result<PlannedWaypoint, String> {
     let mut cells = Cells::new(line, b',');
     let mut values = [0f32; 7];
     let mut found = 0;
@@ -125,14 +172,39 @@ fn row(line: &[u8], width: usize, has_segment: bool) -> Result<PlannedWaypoint, 
         found += 1;
     }
     let stroke = cells.field();
-    let segment = if has_segment { cells.field() } else { None };
-    let seen = found + usize::from(stroke.is_some()) + usize::from(segment.is_some());
+    let segment = if layout.segment { cells.field() } else { None };
+    let mut seen = found + usize::from(stroke.is_some()) + usize::from(segment.is_some());
+    let mut distances = [f32::INFINITY; 2];
+    let first = PATH_COLUMNS.len() + usize::from(layout.segment) + 1;
+    for (i, d) in distances
+        .iter_mut()
+        .enumerate()
+        .take(2 * usize::from(layout.distances))
+    {
+        match cells.f32() {
+            Some(Ok(x)) if x >= 0.0 => *d = x,
+            Some(found) => {
+                let cell = match found {
+                    Ok(_) => fields(line, b',').nth(first + i - 1).unwrap_or_default(),
+                    Err(cell) => cell,
+                };
+                return Err(format!(
+                    "column {} ({}): expected a distance >= 0 in metres or inf, found {}",
+                    first + i,
+                    DISTANCE_COLUMNS[i],
+                    quoted(cell)
+                ));
+            }
+            None => break,
+        }
+        seen += 1;
+    }
     let extra = cells.remaining();
+    let width = layout.width();
     if seen != width || extra > 0 {
         return Err(format!(
-            "expected {width} fields ({}{}), found {}",
-            PATH_COLUMNS.join(","),
-            if has_segment { ",segment" } else { "" },
+            "expected {width} fields ({}), found {}",
+            layout.names(),
             seen + extra
         ));
     }
@@ -155,6 +227,10 @@ fn row(line: &[u8], width: usize, has_segment: bool) -> Result<PlannedWaypoint, 
         orientation: Quat::new_unchecked(q / norm),
         stroke,
         segment,
+        proximity: Proximity {
+            edge: distances[0],
+            crossing: distances[1],
+        },
     })
 }
 
@@ -199,27 +275,61 @@ fn push_pose(
     push_u64(row, u64::from(stroke));
 }
 
-/// Writes a tagged path CSV (with the `segment` column), header included.
+/// True when some waypoint has a node at a finite distance: the path was tagged from a
+/// skeleton, and its distance columns are written.
+fn tagged_near(mut proximities: impl Iterator<Item = Proximity>) -> bool {
+    proximities.any(|p| p.is_tagged())
+}
+
+/// Appends `,edge,crossing` distances, `inf` where infinite.
+pub(crate) fn push_distances(columns: &mut Columns<2>, out: &mut Vec<u8>, p: &Proximity) {
+    for (k, d) in [p.edge, p.crossing].into_iter().enumerate() {
+        out.push(b',');
+        if d.is_finite() {
+            columns.push_f32(k, out, d);
+        } else {
+            out.extend_from_slice(b"inf");
+        }
+    }
+}
+
+/// Writes a tagged path CSV (with the `segment` column, and the distance columns when the
+/// path was tagged from a skeleton), header included.
 pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Result<()> {
-    writeln!(w, "{},segment", PATH_COLUMNS.join(","))?;
+    let layout = Layout {
+        segment: true,
+        distances: tagged_near(waypoints.iter().map(|w| w.proximity)),
+    };
+    writeln!(w, "{}", layout.names())?;
     text::write_pieces(w, waypoints, |piece, out| {
-        let mut columns = Columns::default();
+        let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
             out.push(b',');
             out.extend_from_slice(p.segment.name().as_bytes());
+            if layout.distances {
+                push_distances(&mut near, out, &p.proximity);
+            }
             out.push(b'\n');
         }
     })
 }
 
-/// Writes an untagged path CSV (no `segment` column): a plan as a geometric planner gives it.
+/// Writes an untagged path CSV (no `segment` column): a plan as a geometric planner gives it,
+/// with the distance columns when it was tagged from a skeleton.
 pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::io::Result<()> {
-    writeln!(w, "{}", PATH_COLUMNS.join(","))?;
+    let layout = Layout {
+        segment: false,
+        distances: tagged_near(waypoints.iter().map(|w| w.proximity)),
+    };
+    writeln!(w, "{}", layout.names())?;
     text::write_pieces(w, waypoints, |piece, out| {
-        let mut columns = Columns::default();
+        let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
+            if layout.distances {
+                push_distances(&mut near, out, &p.proximity);
+            }
             out.push(b'\n');
         }
     })
@@ -243,6 +353,14 @@ mod tests {
                 } else {
                     SegmentClass::Straight
                 },
+                proximity: Proximity {
+                    edge: 0.001 * (i % 37) as f32 + 1e-9 * i as f32,
+                    crossing: if i % 3 == 0 {
+                        f32::INFINITY
+                    } else {
+                        0.0123 * i as f32
+                    },
+                },
             })
             .collect();
         crate::output::write_to(&file, |w| write_tagged(w, &waypoints)).unwrap();
@@ -251,8 +369,59 @@ mod tests {
             assert_eq!(a.position, b.position);
             assert_eq!(b.segment, Some(a.segment));
             assert_eq!(a.stroke, b.stroke);
+            assert_eq!(
+                a.proximity, b.proximity,
+                "distances to the bit, inf included"
+            );
             assert!((a.orientation.coords - b.orientation.coords).norm() < 1e-6);
         }
+        let header = std::fs::read_to_string(&file).unwrap();
+        assert!(header
+            .starts_with("x,y,z,qw,qx,qy,qz,stroke,segment,edge_distance,crossing_distance\n"));
+        // Untagged, the file is as before: no distance columns, and they read back as none.
+        let untagged: Vec<Waypoint> = waypoints
+            .iter()
+            .map(|w| Waypoint {
+                proximity: Proximity::NONE,
+                ..*w
+            })
+            .collect();
+        crate::output::write_to(&file, |w| write_tagged(w, &untagged)).unwrap();
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.starts_with("x,y,z,qw,qx,qy,qz,stroke,segment\n"));
+        assert!(read_path_csv(&file)
+            .unwrap()
+            .iter()
+            .all(|w| w.proximity == Proximity::NONE));
+    }
+
+    #[test]
+    fn bad_distances_are_named_by_line_and_column() {
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("p.csv");
+        let header = "x,y,z,qw,qx,qy,qz,stroke,edge_distance,crossing_distance\n";
+        for (row, says) in [
+            ("0,0,0,1,0,0,0,0,-0.1,inf", "column 9 (edge_distance): expected a distance >= 0 in metres or inf, found \"-0.1\""),
+            ("0,0,0,1,0,0,0,0,0.1,nan", "column 10 (crossing_distance): expected a distance >= 0 in metres or inf, found \"nan\""),
+            ("0,0,0,1,0,0,0,0,0.1,far", "column 10 (crossing_distance): expected a distance >= 0 in metres or inf, found \"far\""),
+            ("0,0,0,1,0,0,0,0,0.1", "expected 10 fields (x,y,z,qw,qx,qy,qz,stroke,edge_distance,crossing_distance), found 9"),
+        ] {
+            std::fs::write(&file, format!("{header}{row}\n")).unwrap();
+            let e = read_path_csv(&file).unwrap_err().to_string();
+            assert!(e.ends_with(&format!("p.csv:2: {says}")), "{e}");
+        }
+        std::fs::write(&file, "x,y,z,qw,qx,qy,qz,stroke,edge_distance\n").unwrap();
+        let e = read_path_csv(&file).unwrap_err().to_string();
+        assert!(e.contains("header must be"), "{e}");
+        std::fs::write(&file, format!("{header}0,0,0,1,0,0,0,0,0.25,inf\n")).unwrap();
+        let w = read_path_csv(&file).unwrap();
+        assert_eq!(
+            w[0].proximity,
+            Proximity {
+                edge: 0.25,
+                crossing: f32::INFINITY
+            }
+        );
     }
 
     #[test]
@@ -266,6 +435,7 @@ mod tests {
                 orientation: down,
                 stroke: (i / 500) as u16,
                 segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
             })
             .collect();
         crate::output::write_to(&file, |w| write_tagged(w, &waypoints)).unwrap();

@@ -1,13 +1,15 @@
 //! Trajectory CSV: `t,x,y,z,qw,qx,qy,qz,vx,vy,vz,speed,segment,stroke`, one row per sample:
 //! seconds, metres, quaternion w-first, m/s, the segment class at the lookahead (`straight`,
-//! `corner`, or `none` in transit and when done), the stroke id.
+//! `corner`, or `none` in transit and when done), the stroke id; for a path tagged with node
+//! distances, then `edge_distance,crossing_distance`: the distances the proximity rules read
+//! at that tick, metres (`inf`: none, and in transit).
 //!
 //! A demonstration is read from any CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
 use crate::text::{fields, push_seconds, push_u64, quoted, Cells, Columns};
 use crate::FileError;
-use knack_core::{Output, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
+use knack_core::{Output, Proximity, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
 use std::io::Write;
 use std::path::Path;
@@ -125,6 +127,8 @@ pub struct Row {
     /// `None` in transit and when done.
     pub segment: Option<SegmentClass>,
     pub stroke: u32,
+    /// The node distances read at this tick (written only by a writer made `with_distances`).
+    pub proximity: Proximity,
 }
 
 impl From<&Output> for Row {
@@ -142,6 +146,7 @@ impl From<&Output> for Row {
             speed: o.speed,
             segment: o.segment,
             stroke: u32::from(o.stroke),
+            proximity: o.proximity,
         }
     }
 }
@@ -152,19 +157,27 @@ pub struct TrajectoryWriter<W: Write> {
     out: W,
     rate_hz: u32,
     every: u64,
+    distances: bool,
     seen: u64,
     pending: Option<Row>,
     block: Vec<Row>,
 }
 
 impl<W: Write> TrajectoryWriter<W> {
-    /// Writes the header. `rate_hz` turns ticks into seconds; `every` is at least 1.
-    pub fn new(mut out: W, rate_hz: u32, every: u64) -> std::io::Result<Self> {
-        writeln!(out, "{TRAJECTORY_HEADER}")?;
+    /// Writes the header. `rate_hz` turns ticks into seconds; `every` is at least 1; with
+    /// `distances` (the path run was tagged with node distances) the two distance columns
+    /// follow.
+    pub fn new(mut out: W, rate_hz: u32, every: u64, distances: bool) -> std::io::Result<Self> {
+        if distances {
+            writeln!(out, "{TRAJECTORY_HEADER},edge_distance,crossing_distance")?;
+        } else {
+            writeln!(out, "{TRAJECTORY_HEADER}")?;
+        }
         Ok(Self {
             out,
             rate_hz,
             every: every.max(1),
+            distances,
             seen: 0,
             pending: None,
             block: Vec::with_capacity(crate::text::BLOCK),
@@ -188,11 +201,15 @@ impl<W: Write> TrajectoryWriter<W> {
     }
 
     fn flush_block(&mut self) -> std::io::Result<()> {
-        let rate = self.rate_hz;
+        let (rate, distances) = (self.rate_hz, self.distances);
         crate::text::write_pieces(&mut self.out, &self.block, |piece, out| {
-            let mut columns = Columns::<12>::default();
+            let (mut columns, mut near) = (Columns::<12>::default(), Columns::<2>::default());
             for r in piece {
                 push_row(&mut columns, out, r, rate);
+                if distances {
+                    crate::path_csv::push_distances(&mut near, out, &r.proximity);
+                }
+                out.push(b'\n');
             }
         })?;
         self.block.clear();
@@ -221,7 +238,6 @@ fn push_row(columns: &mut Columns<12>, b: &mut Vec<u8>, r: &Row, rate_hz: u32) {
     b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
     b.push(b',');
     push_u64(b, u64::from(r.stroke));
-    b.push(b'\n');
 }
 
 #[cfg(test)]
@@ -233,7 +249,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let file = dir.path().join("t.csv");
         crate::output::write_to(&file, |w| {
-            let mut t = TrajectoryWriter::new(w, 1000, 10)?;
+            let mut t = TrajectoryWriter::new(w, 1000, 10, false)?;
             for tick in 0..=95u64 {
                 t.row(&Row {
                     tick,
@@ -243,6 +259,7 @@ mod tests {
                     speed: 0.04,
                     segment: Some(SegmentClass::Straight),
                     stroke: 0,
+                    proximity: Proximity::NONE,
                 })?;
             }
             t.finish().map(drop)

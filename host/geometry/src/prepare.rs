@@ -24,7 +24,8 @@
 
 use crate::workpiece::SPACING;
 use knack_core::{
-    checked_pose, PoseFault, Quat, Vec3, MAX_COORDINATE_M, MIN_SPACING_M, UNIT_QUATERNION_TOLERANCE,
+    checked_pose, PoseFault, Proximity, Quat, Vec3, MAX_COORDINATE_M, MIN_SPACING_M,
+    UNIT_QUATERNION_TOLERANCE,
 };
 use knack_formats::PlannedWaypoint;
 
@@ -391,6 +392,26 @@ fn between(a: &PlannedWaypoint, b: &PlannedWaypoint, t: f64) -> PlannedWaypoint 
         orientation: slerp(&a.orientation, &b.orientation, t),
         stroke: a.stroke,
         segment: None,
+        proximity: near_between(&a.proximity, &b.proximity, t),
+    }
+}
+
+/// Node distances a fraction `t` of the way between two waypoints' (a distance field is
+/// 1-Lipschitz, so its linear interpolation errs by less than the waypoints' spacing); where one
+/// is infinite, the nearer waypoint's.
+fn near_between(a: &Proximity, b: &Proximity, t: f64) -> Proximity {
+    let lerp = |p: f32, q: f32| {
+        if p.is_finite() && q.is_finite() {
+            (f64::from(p) * (1.0 - t) + f64::from(q) * t) as f32
+        } else if t < 0.5 {
+            p
+        } else {
+            q
+        }
+    };
+    Proximity {
+        edge: lerp(a.edge, b.edge),
+        crossing: lerp(a.crossing, b.crossing),
     }
 }
 
@@ -430,6 +451,7 @@ mod tests {
             orientation: Quat::identity(),
             stroke,
             segment: None,
+            proximity: Proximity::NONE,
         }
     }
 

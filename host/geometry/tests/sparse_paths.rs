@@ -61,6 +61,7 @@ fn polyline_points(stroke: &[PlannedWaypoint]) -> Vec<PlannedWaypoint> {
     sparse
         .map(|(w, _)| PlannedWaypoint {
             segment: None,
+            proximity: knack_core::Proximity::NONE,
             ..*w
         })
         .collect()
@@ -260,6 +261,7 @@ fn dense_polyline(corners: &[[f64; 3]], spacing: f64, stroke: u16) -> Vec<Planne
             orientation: down,
             stroke,
             segment: Some(class),
+            proximity: knack_core::Proximity::NONE,
         })
         .collect()
 }

@@ -431,6 +431,7 @@ impl RuleModel {
                 kind,
                 target,
                 value,
+                threshold: 0.0,
             }
         };
         Ok(Inference {

@@ -17,11 +17,12 @@ pub fn class_names() -> [&'static str; 3] {
     CLASSES.map(Target::name)
 }
 
-/// The index of `target`.
+/// The index of `target` among its kind's targets ([`knack_core::RuleKind::targets`]): a
+/// proximity rule's `edge` is 0 and `crossing` 1, as `straight` and `corner` are for the others.
 pub fn class_index(target: Target) -> usize {
     match target {
-        Target::Straight => 0,
-        Target::Corner => 1,
+        Target::Straight | Target::Edge => 0,
+        Target::Corner | Target::Crossing => 1,
         Target::None => NONE,
     }
 }

@@ -179,6 +179,7 @@ mod tests {
                     segment: None,
                     stroke: 0,
                     rules_acted: RuleMask::default(),
+                    proximity: knack_core::Proximity::NONE,
                     done: false,
                     waypoint: 0,
                     stalled: false,

@@ -25,6 +25,7 @@ fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {
         kind,
         target,
         value,
+        threshold: 0.0,
     }
 }
 

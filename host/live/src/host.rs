@@ -4,7 +4,7 @@
 
 use crate::realtime::now_ns;
 use crate::{host_path, LiveError};
-use knack_core::{ControlParams, RuleSet, Waypoint};
+use knack_core::{ControlParams, Proximity, RuleSet, Waypoint};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_shm::{
     drain, refresh, send, Bus, Heartbeat, PathChunk, RobotMessage, RuleSetMessage, Sub, Telemetry,
@@ -229,7 +229,12 @@ pub fn write_telemetry(w: &mut dyn std::io::Write, telemetry: &[Telemetry]) -> s
         .map(|t| t.rate_hz)
         .find(|&r| r > 0)
         .unwrap_or(1);
-    let mut out = TrajectoryWriter::new(w, rate, 1)?;
+    let near = |s: &Telemetry| Proximity {
+        edge: s.edge_distance,
+        crossing: s.crossing_distance,
+    };
+    let distances = telemetry.iter().any(|s| near(s).is_tagged());
+    let mut out = TrajectoryWriter::new(w, rate, 1, distances)?;
     for s in telemetry.iter().filter(|s| s.path_id != 0) {
         out.row(&Row {
             tick: s.tick,
@@ -239,6 +244,7 @@ pub fn write_telemetry(w: &mut dyn std::io::Write, telemetry: &[Telemetry]) -> s
             speed: s.speed,
             segment: s.segment_class(),
             stroke: s.stroke,
+            proximity: near(s),
         })?;
     }
     out.finish().map(drop)

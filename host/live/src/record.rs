@@ -384,6 +384,14 @@ impl RecordFile {
         self.params.unwrap_or_default()
     }
 
+    /// True when a path the record ran was tagged with node distances.
+    pub fn tagged_near(&self) -> bool {
+        self.events.iter().any(|e| match e {
+            Applied::Path(p) => p.waypoints.iter().any(|w| w.proximity.is_tagged()),
+            Applied::Rules(_) => false,
+        })
+    }
+
     /// Runs the record's arrivals through [`Running::apply`] and the core; `visit` sees every
     /// output. Returns the digest of the outputs.
     pub fn replay(&self, mut visit: impl FnMut(&Output)) -> Result<u64, ReplayError> {

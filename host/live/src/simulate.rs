@@ -54,6 +54,7 @@ fn at_rest(controller: &Controller) -> Output {
         segment: None,
         stroke: 0,
         rules_acted: RuleMask::default(),
+        proximity: knack_core::Proximity::NONE,
         done: false,
         waypoint: 0,
         stalled: false,
@@ -111,7 +112,7 @@ pub fn simulate_all<const N: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use knack_core::{Quat, Rule, RuleKind, SegmentClass, Target, Waypoint};
+    use knack_core::{Proximity, Quat, Rule, RuleKind, SegmentClass, Target, Waypoint};
 
     fn line(length: f32) -> Box<Path<16_384>> {
         let down = Quat::from_axis_angle(&Vec3::x_axis(), core::f32::consts::PI);
@@ -123,6 +124,7 @@ mod tests {
                 orientation: down,
                 stroke: 0,
                 segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
             })
             .unwrap();
         }
@@ -138,6 +140,7 @@ mod tests {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: 0.1,
+            threshold: 0.0,
         }])
         .unwrap();
         let ticks = simulate(&*path, &rules, ControlParams::default(), None, |_| {}).unwrap();

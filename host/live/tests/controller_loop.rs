@@ -6,7 +6,7 @@
 //!   controller resumes where the heartbeat says the tool was.
 
 use knack_core::{
-    ControlParams, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint,
+    ControlParams, Proximity, Quat, Rule, RuleKind, RuleSet, SegmentClass, Target, Vec3, Waypoint,
 };
 use knack_live::controller::{ControllerLoop, Settings, TelemetryQueue};
 use knack_live::record::Recorder;
@@ -62,6 +62,7 @@ fn path(offset: f32) -> Vec<Waypoint> {
             } else {
                 SegmentClass::Straight
             },
+            proximity: Proximity::NONE,
         })
         .collect()
 }
@@ -72,11 +73,13 @@ fn rules(k: f32) -> RuleSet {
             kind: RuleKind::VelocityScale,
             target: Target::Straight,
             value: k,
+            threshold: 0.0,
         },
         Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::Corner,
             value: 0.2,
+            threshold: 0.0,
         },
     ])
     .unwrap()

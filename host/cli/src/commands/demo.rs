@@ -29,11 +29,13 @@ pub const TRUE_RULES: [Rule; 2] = [
         kind: RuleKind::VelocityScale,
         target: Target::Corner,
         value: 0.5,
+        threshold: 0.0,
     },
     Rule {
         kind: RuleKind::OrientationOffset,
         target: Target::Straight,
         value: 0.3,
+        threshold: 0.0,
     },
 ];
 /// Workpiece seeds of the demonstration and of the new part.
@@ -64,7 +66,8 @@ pub struct Args {
 
 fn write_trajectory(file: &Path, outputs: &[Output], rate_hz: u32) -> Result<()> {
     output::write_to(file, |w| {
-        let mut csv = TrajectoryWriter::new(w, rate_hz, 1)?;
+        let distances = outputs.iter().any(|o| o.proximity.is_tagged());
+        let mut csv = TrajectoryWriter::new(w, rate_hz, 1, distances)?;
         outputs.iter().try_for_each(|o| csv.row(&Row::from(o)))?;
         csv.finish().map(drop)
     })?;

@@ -40,7 +40,7 @@ pub fn run(args: Args) -> Result<()> {
     let rate = record.params().rate_hz;
     let mut csv = staged
         .as_mut()
-        .map(|s| TrajectoryWriter::new(s, rate, args.every.every))
+        .map(|s| TrajectoryWriter::new(s, rate, args.every.every, record.tagged_near()))
         .transpose()?;
     let mut error = None;
     let digest = record.replay(|o| {

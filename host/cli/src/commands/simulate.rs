@@ -67,7 +67,10 @@ pub fn run(args: Args) -> Result<()> {
     let mut staged = destination.as_ref().map(Staged::create).transpose()?;
     let mut csv = staged
         .as_mut()
-        .map(|s| TrajectoryWriter::new(s, params.rate_hz, args.every.every))
+        .map(|s| {
+            let distances = path.waypoints().any(|w| w.proximity.is_tagged());
+            TrajectoryWriter::new(s, params.rate_hz, args.every.every, distances)
+        })
         .transpose()
         .map_err(failed)?;
     let log = args.mcap.as_deref().map(Destination::of).transpose()?;

@@ -100,7 +100,8 @@ pub fn run(args: Args) -> Result<()> {
     }
     if let Some(destination) = &destination {
         output::write_with(destination, |w| {
-            let mut csv = TrajectoryWriter::new(w, params.rate_hz, args.every.every)?;
+            let distances = refined.iter().any(|o| o.proximity.is_tagged());
+            let mut csv = TrajectoryWriter::new(w, params.rate_hz, args.every.every, distances)?;
             refined.iter().try_for_each(|o| csv.row(&Row::from(o)))?;
             csv.finish().map(drop)
         })?;

@@ -23,7 +23,7 @@ pub mod plan;
 
 use crate::segment::{corner_truth, CORNER_TURN, WINDOW};
 use crate::skeleton::Skeleton;
-use knack_core::{Quat, Vec3};
+use knack_core::{Proximity, Quat, Vec3};
 use knack_formats::{Mesh, PlannedWaypoint};
 use plan::{extrude, Rect};
 use rand::{Rng, SeedableRng};
@@ -260,18 +260,23 @@ fn window(rng: &mut ChaCha8Rng) -> Drawn {
 }
 
 impl Workpiece {
-    /// The planned path with each waypoint's ground-truth class.
+    /// The planned path with each waypoint's ground-truth class and its distances to the
+    /// skeleton's nodes.
     pub fn path(&self) -> Vec<PlannedWaypoint> {
         let mut out = Vec::new();
         for (id, stroke) in self.strokes.iter().enumerate() {
             let points: Vec<[f64; 3]> = stroke.waypoints.iter().map(|w| w.0).collect();
             let truth = corner_truth(&points, &vec![0; points.len()], WINDOW, CORNER_TURN);
-            for (&(p, orientation), class) in stroke.waypoints.iter().zip(truth) {
+            let near = self.skeleton.proximity(points.iter().copied());
+            for ((&(p, orientation), class), [edge, crossing]) in
+                stroke.waypoints.iter().zip(truth).zip(near)
+            {
                 out.push(PlannedWaypoint {
                     position: Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32),
                     orientation,
                     stroke: id as u16,
                     segment: Some(class),
+                    proximity: Proximity { edge, crossing },
                 });
             }
         }

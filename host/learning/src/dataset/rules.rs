@@ -26,12 +26,14 @@ pub fn draw_rules(rng: &mut impl Rng) -> [Rule; 2] {
             kind: RuleKind::VelocityScale,
             target: target(rng),
             value,
+            threshold: 0.0,
         }
     } else {
         Rule {
             kind: RuleKind::VelocityScale,
             target: Target::None,
             value: 1.0,
+            threshold: 0.0,
         }
     };
     let orientation = if rng.random_bool(0.5) {
@@ -45,12 +47,14 @@ pub fn draw_rules(rng: &mut impl Rng) -> [Rule; 2] {
             kind: RuleKind::OrientationOffset,
             target: target(rng),
             value,
+            threshold: 0.0,
         }
     } else {
         Rule {
             kind: RuleKind::OrientationOffset,
             target: Target::None,
             value: 0.0,
+            threshold: 0.0,
         }
     };
     [velocity, orientation]
