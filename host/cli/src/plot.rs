@@ -479,19 +479,73 @@ fn class_color(c: SegmentClass) -> RGBColor {
     }
 }
 
+impl Segments<'_> {
+    /// True when the path carries node distances: a strip below plots them.
+    fn tagged_near(&self) -> bool {
+        self.waypoints.iter().any(|w| w.proximity.is_tagged())
+    }
+}
+
 impl Figure for Segments<'_> {
     fn size(&self) -> (u32, u32) {
-        (1800, 850)
+        (1800, if self.tagged_near() { 1150 } else { 850 })
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
         root.fill(&WHITE).map_err(e)?;
         let root = root.titled(self.title, ("sans-serif", 24)).map_err(e)?;
-        let (left, right) = root.split_horizontally(850);
+        let (views, strip) = root.split_vertically(if self.tagged_near() { 800 } else { 850 });
+        let (left, right) = views.split_horizontally(850);
         draw_top_view(&left, self.waypoints, &[], self.skeleton)?;
-        draw_3d(&right, self.waypoints, self.mesh)
+        draw_3d(&right, self.waypoints, self.mesh)?;
+        if self.tagged_near() {
+            draw_node_distances(&strip, self.waypoints)?;
+        }
+        Ok(())
     }
+}
+
+/// Each waypoint's tagged distance to the nearest edge node (black) and crossing (magenta),
+/// mm, against its index; infinite distances (no such node) are left out.
+fn draw_node_distances<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    waypoints: &[Waypoint],
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let finite = waypoints
+        .iter()
+        .flat_map(|w| [w.proximity.edge, w.proximity.crossing])
+        .filter(|d| d.is_finite());
+    let top = finite.fold(0.01f32, f32::max) * 1000.0 * 1.05;
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            "distance to the nearest skeleton node, as tagged: edge (black), crossing (magenta)",
+            ("sans-serif", 20),
+        )
+        .margin(10)
+        .x_label_area_size(35)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0..waypoints.len().max(1), 0f32..top)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("waypoint")
+        .y_desc("mm")
+        .draw()
+        .map_err(e)?;
+    let magenta = RGBColor(200, 0, 200);
+    for (crossing, color) in [(false, BLACK), (true, magenta)] {
+        chart
+            .draw_series(waypoints.iter().enumerate().filter_map(|(i, w)| {
+                let p = w.proximity;
+                let d = if crossing { p.crossing } else { p.edge };
+                d.is_finite()
+                    .then(|| Circle::new((i, d * 1000.0), 1, color.filled()))
+            }))
+            .map_err(e)?;
+    }
+    Ok(())
 }
 
 /// The waypoints (coloured by class) and the mesh's edges in an oblique 3D view, z up, to

@@ -572,3 +572,76 @@ fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
         "no rule, no slowing"
     );
 }
+
+/// `segment --cad` tags a path from the mesh alone: on parts of every family with bars, drawn
+/// at random seeds, each waypoint's distances from the mesh's skeleton are within 3 mm of those
+/// `workpiece` tagged from the generator's plan (infinite on both where a part has no node of
+/// a type); the plot shows skeleton and distances. A mesh with no skeleton is named.
+#[test]
+fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut seeds = knack_core::Fnv64::new();
+    for family in ["lshape", "window", "ushape", "tshape"] {
+        for k in 0..2u8 {
+            seeds.write(family.as_bytes());
+            seeds.write(&[k]);
+            let seed = (seeds.finish() % 100_000).to_string();
+            let part = dir.path().join(format!("{family}-{seed}"));
+            let out = knack(&[
+                "workpiece",
+                "--family",
+                family,
+                "--seed",
+                &seed,
+                "--out",
+                part.to_str().unwrap(),
+            ]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            let tagged = part.join("tagged.csv");
+            let plot = part.join("segments.png");
+            let out = knack(&[
+                "segment",
+                "--path",
+                part.join("path.csv").to_str().unwrap(),
+                "--cad",
+                part.join("part.obj").to_str().unwrap(),
+                "--out",
+                tagged.to_str().unwrap(),
+                "--plot",
+                plot.to_str().unwrap(),
+            ]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+            assert!(std::fs::metadata(&plot).unwrap().len() > 10_000);
+            let (plan, mesh) = (columns(&part.join("path.csv")), columns(&tagged));
+            for name in ["edge_distance", "crossing_distance"] {
+                let worst = plan[name]
+                    .iter()
+                    .zip(&mesh[name])
+                    .map(|(a, b)| if a == b { 0.0 } else { (a - b).abs() })
+                    .fold(0.0, f64::max);
+                assert!(worst <= 0.003, "{family} {seed}: {name} off by {worst} m");
+            }
+        }
+    }
+    let tiny = write(
+        dir.path(),
+        "tiny.obj",
+        "v 0 0 0\nv 0.001 0 0\nv 0 0.001 0\nf 1 2 3\n",
+    );
+    let path = l_path_csv(dir.path());
+    let out = knack(&["segment", "--path", &path, "--cad", &tiny, "--out", "-"]);
+    assert!(!out.status.success());
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("tiny.obj: no skeleton") && said.contains("too small"),
+        "{said}"
+    );
+}

@@ -1,11 +1,18 @@
-//! `knack segment`: every waypoint tagged straight or corner.
+//! `knack segment`: every waypoint tagged straight or corner, and with a part's mesh, with its
+//! distances to the part's skeleton nodes.
 
 use crate::args::{positive, prepared_path, Classes, PlotArg, UnitsArg};
-use anyhow::Result;
-use knack_core::SegmentClass;
-use knack_formats::{output, path_csv};
+use anyhow::{Context, Result};
+use knack_core::{Proximity, SegmentClass, Waypoint};
+use knack_formats::Mesh;
+use knack_formats::{output, path_csv, read_mesh_scaled};
+use knack_geometry::skeleton::{NodeKind, Skeleton};
 use knack_geometry::Segmenter;
 use std::path::PathBuf;
+
+/// The raster cell the skeleton of a `--cad` mesh is traced at, metres (the generated
+/// families' skeletons agree with their plans at this cell).
+const SKELETON_CELL: f64 = 0.002;
 
 /// Tag every waypoint straight or corner (the turn over a sliding window); write the tagged path CSV: the
 /// path as prepared (metres, duplicates dropped, steps resampled to at most 2 mm) and tagged.
@@ -26,6 +33,12 @@ pub struct Args {
     /// Turn over the window at or above which a waypoint is a corner, degrees.
     #[arg(long, default_value_t = 30.0, value_name = "DEG", value_parser = crate::args::turn_degrees)]
     corner_turn: f64,
+    /// The part's mesh (OBJ, STL or PLY, in the path's units): each waypoint is tagged with its
+    /// plan distance to the nearest skeleton node of each type (the `edge_distance` and
+    /// `crossing_distance` columns) from the skeleton of the mesh's section at middle depth
+    /// [default: none; distances in the path file, if any, are kept].
+    #[arg(long, value_name = "PART.obj")]
+    cad: Option<PathBuf>,
     #[command(flatten)]
     plot: PlotArg,
 }
@@ -40,13 +53,28 @@ pub fn run(args: Args) -> Result<()> {
         vote_window: args.window,
         ..Segmenter::default()
     };
-    let tagged = segmenter.tag(&planned);
+    let mut tagged = segmenter.tag(&planned);
+    let part = match &args.cad {
+        Some(file) => {
+            let metres = args
+                .units
+                .units
+                .map_or(1.0, |u| knack_geometry::Units::from(u).metres());
+            let mesh = read_mesh_scaled(file, metres)?;
+            let skeleton = Skeleton::of_mesh(&mesh, SKELETON_CELL)
+                .with_context(|| format!("{}: no skeleton", file.display()))?;
+            tag_near(&mut tagged, &skeleton);
+            Some((mesh, skeleton))
+        }
+        None => None,
+    };
     if let Some(plot) = &args.plot.plot {
         let title = format!(
             "{}: segments (blue straight, red corner)",
             args.path.display()
         );
-        crate::plot::segments(plot, &title, &tagged, None)?;
+        let part = part.as_ref().map(|(m, s): &(Mesh, Skeleton)| (m, s));
+        crate::plot::segments(plot, &title, &tagged, part)?;
     }
     output::write_with(&destination, |w| path_csv::write_tagged(w, &tagged))?;
     let corners = tagged
@@ -58,5 +86,32 @@ pub fn run(args: Args) -> Result<()> {
         tagged.len(),
         tagged.len() - corners
     );
+    if let Some((_, skeleton)) = &part {
+        let [edges, crossings] = skeleton.counts();
+        let near = |kind: NodeKind| {
+            let pick = |w: &Waypoint| match kind {
+                NodeKind::Edge => w.proximity.edge,
+                NodeKind::Crossing => w.proximity.crossing,
+            };
+            tagged.iter().map(pick).fold(f32::INFINITY, f32::min)
+        };
+        eprintln!(
+            "segment: skeleton of {edges} edge nodes and {crossings} crossings; the path passes \
+             within {:.1} mm of an edge node and {:.1} mm of a crossing",
+            1e3 * near(NodeKind::Edge),
+            1e3 * near(NodeKind::Crossing)
+        );
+    }
     Ok(())
+}
+
+/// Tags every waypoint with its plan distances to `skeleton`'s nodes.
+fn tag_near(waypoints: &mut [Waypoint], skeleton: &Skeleton) {
+    let points: Vec<[f64; 3]> = waypoints
+        .iter()
+        .map(|w| w.position.map(f64::from).into())
+        .collect();
+    for (w, [edge, crossing]) in waypoints.iter_mut().zip(skeleton.proximity(points)) {
+        w.proximity = Proximity { edge, crossing };
+    }
 }
