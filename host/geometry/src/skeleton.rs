@@ -225,11 +225,74 @@ fn crossing(a: &Segment, b: &Segment) -> Option<[f64; 2]> {
     (inside(t) && inside(u)).then(|| [a[0][0] + t * r[0], a[0][1] + t * r[1]])
 }
 
-/// A boolean raster of the plan.
+/// The in-plane rotation that lays a part's bars along the raster's rows and columns: the
+/// raster is traced in the turned frame, its points handed back in the plan's.
+#[derive(Clone, Copy, Debug)]
+struct Turn {
+    pivot: [f64; 2],
+    cos: f64,
+    sin: f64,
+}
+
+impl Turn {
+    /// The dominant direction of `segments` modulo 90°, by the length-weighted circular mean
+    /// of 4φ: rectilinear bars give their own direction whatever the part's heading.
+    fn of(segments: &[Segment]) -> Self {
+        let (mut c, mut s, mut pivot, mut total) = (0.0, 0.0, [0.0, 0.0], 0.0);
+        for [a, b] in segments {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let length = dx.hypot(dy);
+            let phi = dy.atan2(dx);
+            c += length * (4.0 * phi).cos();
+            s += length * (4.0 * phi).sin();
+            pivot = [
+                pivot[0] + length * (a[0] + b[0]) / 2.0,
+                pivot[1] + length * (a[1] + b[1]) / 2.0,
+            ];
+            total += length;
+        }
+        let angle = if c.hypot(s) > EPS {
+            s.atan2(c) / 4.0
+        } else {
+            0.0
+        };
+        let pivot = if total > 0.0 {
+            [pivot[0] / total, pivot[1] / total]
+        } else {
+            pivot
+        };
+        Self {
+            pivot,
+            cos: angle.cos(),
+            sin: angle.sin(),
+        }
+    }
+
+    /// A plan point in the turned frame (rotated by −angle about the pivot).
+    fn to_turned(self, p: [f64; 2]) -> [f64; 2] {
+        let (x, y) = (p[0] - self.pivot[0], p[1] - self.pivot[1]);
+        [
+            self.pivot[0] + self.cos * x + self.sin * y,
+            self.pivot[1] - self.sin * x + self.cos * y,
+        ]
+    }
+
+    /// A turned point back in the plan.
+    fn to_plan(self, p: [f64; 2]) -> [f64; 2] {
+        let (x, y) = (p[0] - self.pivot[0], p[1] - self.pivot[1]);
+        [
+            self.pivot[0] + self.cos * x - self.sin * y,
+            self.pivot[1] + self.sin * x + self.cos * y,
+        ]
+    }
+}
+
+/// A boolean raster of the plan, traced in the [`Turn`]ed frame.
 #[derive(Clone)]
 struct Raster {
-    /// The part's axes along the raster's columns and rows.
+    /// The part's axes along the raster's columns and rows (before the turn).
     axes: [usize; 2],
+    turn: Turn,
     nx: usize,
     ny: usize,
     origin: [f64; 2],
@@ -277,12 +340,26 @@ impl Raster {
                 segments.push([a, b]);
             }
         }
-        let nx = (extent[u] / cell).ceil() as usize + 3;
-        let ny = (extent[v] / cell).ceil() as usize + 3;
+        let turn = Turn::of(&segments);
+        for s in &mut segments {
+            *s = s.map(|p| turn.to_turned(p));
+        }
+        let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for p in segments.iter().flatten() {
+            for k in 0..2 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        if segments.is_empty() {
+            return Err(SkeletonError::Small(0.0, cell));
+        }
+        let nx = ((hi[0] - lo[0]) / cell).ceil() as usize + 3;
+        let ny = ((hi[1] - lo[1]) / cell).ceil() as usize + 3;
         if nx.saturating_mul(ny) > MAX_CELLS {
             return Err(SkeletonError::Large(nx, ny));
         }
-        let origin = [lo[u] - cell, lo[v] - cell];
+        let origin = [lo[0] - cell, lo[1] - cell];
         let mut solid = vec![false; nx * ny];
         let mut xs = Vec::new();
         for j in 0..ny {
@@ -308,6 +385,7 @@ impl Raster {
         }
         Ok(Self {
             axes: [u, v],
+            turn,
             nx,
             ny,
             origin,
@@ -376,12 +454,13 @@ impl Raster {
         }
     }
 
+    /// The centre of cell `k`, in the plan.
     fn position(&self, k: usize) -> [f64; 2] {
         let (i, j) = (k % self.nx, k / self.nx);
-        [
+        self.turn.to_plan([
             self.origin[0] + (i as f64 + 0.5) * self.cell,
             self.origin[1] + (j as f64 + 0.5) * self.cell,
-        ]
+        ])
     }
 
     fn neighbours(&self, k: usize) -> Vec<usize> {
@@ -483,8 +562,10 @@ impl Raster {
         skeleton
     }
 
-    /// Half the width of the solid around `p`: the distance to the nearest empty cell.
+    /// Half the width of the solid around plan point `p`: the distance to the nearest empty
+    /// cell.
     fn half_width(&self, p: [f64; 2]) -> f64 {
+        let p = self.turn.to_turned(p);
         let i = ((p[0] - self.origin[0]) / self.cell) as isize;
         let j = ((p[1] - self.origin[1]) / self.cell) as isize;
         for r in 1..(self.nx.max(self.ny) as isize) {
@@ -798,10 +879,48 @@ mod tests {
         }
     }
 
+    /// Invariant: a part of any family with bars, turned within its plane by an angle drawn
+    /// uniformly from a full turn (as an imported file may hold it: another heading), has its
+    /// plan's skeleton turned: the same degrees node for node, the same edge count, each node
+    /// within 5 mm of the turned plan's. 15 parts per family.
+    #[test]
+    fn a_part_turned_within_its_plane_keeps_its_skeleton() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+        for family in [
+            Family::Lshape,
+            Family::Ushape,
+            Family::Tshape,
+            Family::Window,
+        ] {
+            for seed in 0..15 {
+                let part = workpiece(family, 300 + seed);
+                let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let (c, s) = (angle.cos(), angle.sin());
+                let turn = |p: [f64; 2]| [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+                let mut mesh = part.mesh.clone();
+                for v in &mut mesh.vertices {
+                    let [x, y] = turn([v[0], v[1]]);
+                    *v = [x, y, v[2]];
+                }
+                let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
+                agree(
+                    &part.skeleton,
+                    &skeleton,
+                    turn,
+                    [0.005; 2],
+                    &format!(
+                        "{family:?} seed {} turned {:.1}°",
+                        300 + seed,
+                        angle.to_degrees()
+                    ),
+                );
+            }
+        }
+    }
+
     /// Invariant: a window as an imported file might hold it, standing upright (depth along
-    /// y, the plan in x and z), has the same skeleton. (A part turned within its plane is not
-    /// yet handled: thinning a turned bar's staircase adds bends and moves nodes by a third of
-    /// the bar width; placing nodes where fitted centre lines meet is still to do.)
+    /// y, the plan in x and z), has the same skeleton.
     #[test]
     fn an_upright_window_has_the_same_skeleton() {
         for seed in 0..8u64 {
