@@ -8,7 +8,9 @@ import sys
 
 KEYS = [("n",), ("combined_f1",), ("velocity_scale", "f1"), ("velocity_scale", "mae"),
         ("orientation_offset", "f1"), ("orientation_offset", "mae"),
-        ("calibration", "velocity_scale"), ("calibration", "orientation_offset")]
+        ("proximity_scale", "f1"), ("proximity_scale", "mae"), ("proximity_scale", "threshold_mae"),
+        ("calibration", "velocity_scale"), ("calibration", "orientation_offset"),
+        ("calibration", "proximity_scale")]
 
 
 def main():

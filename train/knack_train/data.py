@@ -14,8 +14,8 @@ class Split:
     features: np.ndarray  # [steps, features] float32 (manifest["features"])
     offsets: np.ndarray  # [n + 1] int64
     object: np.ndarray  # [n] int64, into this split's clouds
-    classes: np.ndarray  # [n, 2] int64 (velocity, orientation): 0 straight, 1 corner, 2 none
-    values: np.ndarray  # [n, 2] float32
+    classes: np.ndarray  # [n, 3] int64 (velocity, orientation: 0 straight, 1 corner; proximity: 0 edge, 1 crossing; 2 none)
+    values: np.ndarray  # [n, 4] float32: the three rules' values, then the proximity threshold (m)
     cloud: dict  # name -> [objects, ...]
 
     def __len__(self):
@@ -35,8 +35,9 @@ def load_split(root, name):
         features=z["features"].astype(np.float32),
         offsets=z["offsets"].astype(np.int64),
         object=z["object"].astype(np.int64),
-        classes=np.stack([z["velocity_class"], z["orientation_class"]], 1).astype(np.int64),
-        values=np.stack([z["velocity_value"], z["orientation_value"]], 1).astype(np.float32),
+        classes=np.stack([z["velocity_class"], z["orientation_class"], z["proximity_class"]], 1).astype(np.int64),
+        values=np.stack([z["velocity_value"], z["orientation_value"], z["proximity_value"],
+                         z["proximity_threshold"]], 1).astype(np.float32),
         cloud={k: z[k] for k in CLOUD_ARRAYS},
     )
 
@@ -75,7 +76,7 @@ def batches(split, batch_size, rng=None):
 
 def collate(split, idx):
     """Padded features [B, T, F], mask [B, T], the batch's unique clouds and each sample's
-    index into them, classes [B, 2], values [B, 2]."""
+    index into them, classes [B, 3], values [B, 4]."""
     lengths = [split.length(i) for i in idx]
     t = max(max(lengths), 1)
     x = np.zeros((len(idx), t, split.features.shape[1]), np.float32)

@@ -12,8 +12,8 @@ from .data import collate
 from .stamp import stamp
 
 INPUTS = ["features", "mask", "points", "sa1_centroids", "sa1_groups", "sa2_centroids", "sa2_groups"]
-OUTPUTS = ["velocity_logits", "orientation_logits", "values", "cad_embedding"]
-FORMAT = "knack-rules/4"
+OUTPUTS = ["velocity_logits", "orientation_logits", "proximity_logits", "values", "cad_embedding"]
+FORMAT = "knack-rules/5"
 
 
 def example(split, n=3):
@@ -58,6 +58,7 @@ def export(model, manifest, split, path, train=None):
         "sample_spacing_m": str(manifest["sample_spacing_m"]),
         "features": ",".join(manifest["features"]),
         "classes": ",".join(manifest["classes"]),
+        "proximity_classes": ",".join(manifest["proximity_classes"]),
         "cloud": json.dumps(manifest["cloud"]),
         "family": manifest["spec"]["family"],
         "robot": json.dumps(manifest["robot"]),

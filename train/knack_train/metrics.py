@@ -1,10 +1,13 @@
 """The metrics of docs/formats.md, defined once (the Rust `knack eval` implements the same):
-macro F1 over straight / corner / none per rule (a class absent from both truth and prediction
-is left out of the mean), MAE per rule over samples whose true class is not none, and the
-combined F1 as the mean of the two rules' macro F1, and each rule's expected calibration error."""
+macro F1 over straight / corner / none per rule (edge / crossing / none for the proximity
+rule; a class absent from both truth and prediction is left out of the mean), MAE per rule
+over samples whose true class is not none (and the proximity threshold's, metres), the
+combined F1 as the mean of the velocity and orientation rules' macro F1 (the paper's), and each
+rule's expected calibration error."""
 import numpy as np
 
-RULES = ("velocity_scale", "orientation_offset")
+RULES = ("velocity_scale", "orientation_offset", "proximity_scale")
+THRESHOLD = 3  # the column of the proximity threshold in the values
 
 
 def macro_f1(truth, pred, classes=3):
@@ -39,7 +42,10 @@ def metrics(true_classes, true_values, pred_classes, pred_values, confidences=No
         mae = float(np.mean(np.abs(pred_values[active, k] - true_values[active, k]))) if active.any() else 0.0
         out[name] = {"f1": f1, "mae": mae}
         f1s.append(f1)
-    out["combined_f1"] = float(np.mean(f1s))
+    active = true_classes[:, 2] != 2
+    out["proximity_scale"]["threshold_mae"] = (
+        float(np.mean(np.abs(pred_values[active, THRESHOLD] - true_values[active, THRESHOLD]))) if active.any() else 0.0)
+    out["combined_f1"] = float(np.mean(f1s[:2]))
     if confidences is not None:
         out["calibration"] = {name: calibration_error(true_classes[:, k], pred_classes[:, k], confidences[:, k])
                               for k, name in enumerate(RULES)}

@@ -3,7 +3,8 @@
 Structure as in the paper: a 1D-conv trajectory encoder (6 -> 64 -> 128 -> 64, kernel 3,
 ReLU, masked mean pooling; see below for the channels and the pooling per segment class); a PointNet++ SSG encoder (SA1, SA2, group-all SA3, head with
 LayerNorm) fed with the Rust-computed sampling and grouping indices; concatenation; a shared
-MLP (-> 64 -> 16); per rule one 3-class head and one regression value.
+MLP (-> 64 -> 16); per rule one 3-class head and one regression value (the proximity rule two: its factor and
+its threshold).
 
 Changed for CPU training: the PointNet++ MLP widths are a quarter of the paper's (SA1 16,16,32;
 SA2 32,32,64; SA3 64,128; head 128 -> 128 instead of 1024 -> 512 -> 256), since the CAD branch
@@ -32,6 +33,12 @@ it in proportion to their lengths; per-class means make the velocity factor of a
 visible whatever the workpiece's proportions, and the per-class maxima keep the extreme of a
 corner's transient (a 28 mm corner is shorter than the body's time constant, so the slowest
 speed it reaches says more than its mean).
+
+Proximity (the third rule, conditioned on the workpiece's skeleton): two more features give
+each step's distance to the nearest edge node and crossing of the skeleton Rust traces from
+the mesh, over 0.15 m and capped at 1. Two more means and two more maxima pool the conv
+output weighted by nearness (1 − distance feature), one pair per node type, so what the tool
+does near edges and near crossings is seen apart from the rest (576 wide in all).
 
 Changed: no dropout before the heads (the paper has 0.1). On a 16-wide layer that feeds the
 regression it cost precision: window validation velocity MAE 0.063 without against 0.140 with,
@@ -106,10 +113,11 @@ class CadEncoder(nn.Module):
 
 
 CORNER = -1  # the Rust segmentation's corner flag: the last feature (checked at load)
+EDGE, CROSSING = -3, -2  # the node-distance features, just before it (checked at load)
 
 
 class TrajectoryEncoder(nn.Module):
-    WIDTH = 5 * 64
+    WIDTH = 9 * 64
 
     def __init__(self, mean, std):
         """`mean`, `std`: the feature columns' training statistics (the manifest's)."""
@@ -128,7 +136,10 @@ class TrajectoryEncoder(nn.Module):
             h = torch.relu(conv(h)) * m
         corner = m * features[..., CORNER].unsqueeze(1)
         straight = m - corner
-        return torch.cat([means(h, m, corner, straight), peaks(h, corner, straight)], -1)
+        edge = m * (1.0 - features[..., EDGE]).unsqueeze(1)
+        crossing = m * (1.0 - features[..., CROSSING]).unsqueeze(1)
+        return torch.cat([means(h, m, corner, straight, edge, crossing),
+                          peaks(h, corner, straight, edge, crossing)], -1)
 
     def first_conv(self):
         """The first conv's weight and bias with the z-scoring folded in: (x - mean) / std
@@ -166,19 +177,21 @@ class RuleNet(nn.Module):
         self.shared = nn.Sequential(nn.Linear(TrajectoryEncoder.WIDTH + 128, 64), nn.ReLU(), nn.Linear(64, 16), nn.ReLU())
         self.velocity_class = nn.Linear(16, 3)
         self.orientation_class = nn.Linear(16, 3)
-        self.value = nn.Linear(16, 2)
+        self.proximity_class = nn.Linear(16, 3)
+        self.value = nn.Linear(16, 4)
         self.register_buffer("value_mean", torch.tensor(value_mean, dtype=torch.float32))
         self.register_buffer("value_std", torch.tensor(value_std, dtype=torch.float32))
 
     def heads(self, trajectory, cad):
         h = self.shared(torch.cat([trajectory, cad], -1))
-        return self.velocity_class(h), self.orientation_class(h), self.value(h)
+        return self.velocity_class(h), self.orientation_class(h), self.proximity_class(h), self.value(h)
 
     def forward(self, features, mask, points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups):
-        """Raw features in; class logits (straight, corner, none) per rule, the two rule values
-        in their units (factor, radians), and the CAD embedding out. The embedding depends only
-        on the workpiece: a runtime may compute it once per workpiece and feed it back in its
-        place (the Rust side cuts the graph there)."""
+        """Raw features in; class logits per rule (straight, corner, none; for the proximity
+        rule edge, crossing, none), the rule values in their units (factor, radians, factor,
+        and the proximity threshold in metres), and the CAD embedding out. The embedding
+        depends only on the workpiece: a runtime may compute it once per workpiece and feed it
+        back in its place (the Rust side cuts the graph there)."""
         cad = self.cad(points, sa1_centroids, sa1_groups, sa2_centroids, sa2_groups)
-        v, o, z = self.heads(self.trajectory(features, mask), cad)
-        return v, o, z * self.value_std + self.value_mean, cad
+        v, o, p, z = self.heads(self.trajectory(features, mask), cad)
+        return v, o, p, z * self.value_std + self.value_mean, cad

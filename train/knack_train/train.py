@@ -24,8 +24,8 @@ from .model import RuleNet
 
 def value_statistics(split):
     mean, std = [], []
-    for k in range(2):
-        active = split.values[split.classes[:, k] != 2, k]
+    for k in range(4):
+        active = split.values[split.classes[:, min(k, 2)] != 2, k]
         mean.append(float(active.mean()) if len(active) else 0.0)
         std.append(float(active.std()) if len(active) > 1 else 1.0)
     return mean, std
@@ -34,8 +34,9 @@ def value_statistics(split):
 def feature_statistics(manifest):
     """The feature columns' training statistics, as the Rust generator computed them (the
     corner flag, the last column, left raw)."""
-    if manifest["features"][-1] != "corner":
-        raise SystemExit(f"the last feature must be the corner flag, the data set has {manifest['features']}")
+    if manifest["features"][-3:] != ["edge_near", "crossing_near", "corner"]:
+        raise SystemExit("the last features must be edge_near, crossing_near and the corner flag, "
+                         f"the data set has {manifest['features']} (generator version 6 or later)")
     return list(manifest["feature_mean"]), list(manifest["feature_std"])
 
 
@@ -63,10 +64,10 @@ def predict(model, split, batch_size=64):
         for idx in batches(split, batch_size):
             x, mask, cloud, inverse, _, _ = collate(split, idx)
             cad = model.cad(**cloud)[inverse]
-            v, o, z = model.heads(model.trajectory(x, mask), cad)
-            classes.append(torch.stack([v.argmax(-1), o.argmax(-1)], -1).numpy())
+            v, o, p, z = model.heads(model.trajectory(x, mask), cad)
+            classes.append(torch.stack([v.argmax(-1), o.argmax(-1), p.argmax(-1)], -1).numpy())
             values.append((z * model.value_std + model.value_mean).numpy())
-            confidences.append(torch.stack([v.softmax(-1).amax(-1), o.softmax(-1).amax(-1)], -1).numpy())
+            confidences.append(torch.stack([c.softmax(-1).amax(-1) for c in (v, o, p)], -1).numpy())
     return np.concatenate(classes), np.concatenate(values), np.concatenate(confidences)
 
 
@@ -78,8 +79,10 @@ def evaluate(model, split):
 def score(m):
     """Validation score to minimise: classification errors plus MAEs relative to each rule's
     range (selection by validation MAE, with misclassification counted)."""
-    return (2 - m["velocity_scale"]["f1"] - m["orientation_offset"]["f1"]
-            + m["velocity_scale"]["mae"] / 2.9 + m["orientation_offset"]["mae"] / 1.0)
+    p = m["proximity_scale"]
+    return (3 - m["velocity_scale"]["f1"] - m["orientation_offset"]["f1"] - p["f1"]
+            + m["velocity_scale"]["mae"] / 2.9 + m["orientation_offset"]["mae"] / 1.0
+            + p["mae"] / 1.0 + p["threshold_mae"] / 0.06)
 
 
 def train(args):
@@ -106,11 +109,12 @@ def train(args):
         for idx in bar:
             x, mask, cloud, inverse, classes, values = collate(tr, idx)
             cad = model.cad(**turned(cloud, rng))[inverse]
-            v, o, z = model.heads(model.trajectory(x, mask), cad)
+            v, o, p, z = model.heads(model.trajectory(x, mask), cad)
             target = (values - model.value_mean) / model.value_std
-            active = (classes != 2).float()
+            # The threshold (column 3) is learnt where the proximity rule (column 2) is active.
+            active = (classes[:, [0, 1, 2, 2]] != 2).float()
             reg = (huber(z, target) * active).sum() / active.sum().clamp(min=1.0)
-            loss = ce(v, classes[:, 0]) + ce(o, classes[:, 1]) + reg
+            loss = ce(v, classes[:, 0]) + ce(o, classes[:, 1]) + ce(p, classes[:, 2]) + reg
             opt.zero_grad()
             loss.backward()
             opt.step()
@@ -121,7 +125,9 @@ def train(args):
         history.append({"epoch": epoch + 1, "loss": total / len(tr), "val": m, "score": s})
         tqdm.write(f"epoch {epoch + 1}: loss {total / len(tr):.4f}  val vF1 {m['velocity_scale']['f1']:.4f} "
                    f"vMAE {m['velocity_scale']['mae']:.4f}  oF1 {m['orientation_offset']['f1']:.4f} "
-                   f"oMAE {m['orientation_offset']['mae']:.4f}  ({time.time() - started:.0f} s)")
+                   f"oMAE {m['orientation_offset']['mae']:.4f}  pF1 {m['proximity_scale']['f1']:.4f} "
+                   f"pMAE {m['proximity_scale']['mae']:.4f} tMAE {m['proximity_scale']['threshold_mae'] * 1e3:.1f} mm "
+                   f"({time.time() - started:.0f} s)")
         if s < best:
             best, best_state = s, {k: t.clone() for k, t in model.state_dict().items()}
     model.load_state_dict(best_state)
@@ -136,7 +142,8 @@ def train(args):
         result.setdefault("zero_shot", {})[Path(extra).name] = evaluate(model, whole)
     export(model, manifest, te if len(te) else tr, out.with_suffix(".onnx"), train=tr)
     out.with_suffix(".metrics.json").write_text(json.dumps(result, indent=2))
-    print(json.dumps({k: result[k] for k in ("n", "velocity_scale", "orientation_offset", "combined_f1")}))
+    print(json.dumps({k: result[k] for k in ("n", "velocity_scale", "orientation_offset", "proximity_scale",
+                                             "combined_f1")}))
 
 
 def main():

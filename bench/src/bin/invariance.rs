@@ -86,7 +86,7 @@ fn quantile(mut v: Vec<f32>, q: f64) -> f32 {
 }
 
 /// Per variant: the answers, one per demonstration.
-type Answers = Vec<Vec<[Rule; 2]>>;
+type Answers = Vec<Vec<Vec<Rule>>>;
 
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();

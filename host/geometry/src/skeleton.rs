@@ -1,7 +1,8 @@
 //! The workpiece skeleton: the graph of a frame-like part's bars, for rules conditioned on the
 //! tool's proximity to structural features. A node of degree 2 or less is an `edge` node (a
 //! bar's end, a bend); one of degree 3 or more a `crossing` (where bars meet). Positions are in
-//! the part's plan: the two axes of largest extent.
+//! the part's plan ([`Plan`]): for a mesh, the plane of its two principal axes of largest
+//! spread, so a part in any pose has its own skeleton.
 //!
 //! Two sources, which must agree:
 //! - [`Skeleton::of_bars`]: a generator's plan, the centre lines of its bars, each ending half
@@ -39,13 +40,106 @@ impl Node {
     }
 }
 
-/// Nodes and the edges between them, in the plan spanned by two axes of the part's frame.
+/// The plane a skeleton lies in: an origin and two orthonormal axes, in the part's frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plan {
+    pub origin: [f64; 3],
+    pub axes: [[f64; 3]; 2],
+}
+
+impl Plan {
+    /// The plane of two of the part's axes (0 x, 1 y, 2 z) through its origin.
+    pub fn of_axes(a: usize, b: usize) -> Self {
+        let unit = |k: usize| std::array::from_fn(|i| f64::from(u8::from(i == k)));
+        Self {
+            origin: [0.0; 3],
+            axes: [unit(a), unit(b)],
+        }
+    }
+
+    /// A point's coordinates in the plan (its projection onto the plane).
+    pub fn coordinates(&self, p: [f64; 3]) -> [f64; 2] {
+        let d: [f64; 3] = std::array::from_fn(|k| p[k] - self.origin[k]);
+        self.axes.map(|a| dot(a, d))
+    }
+
+    /// The point of the plane at plan coordinates `q`.
+    pub fn point(&self, q: [f64; 2]) -> [f64; 3] {
+        std::array::from_fn(|k| self.origin[k] + q[0] * self.axes[0][k] + q[1] * self.axes[1][k])
+    }
+
+    /// The plane of `mesh`'s two principal axes of largest spread (its surface's second
+    /// moments, area-weighted, about its centroid), and the third axis, the depth: a flat
+    /// part's plane whatever its pose. `None` for a mesh of no area.
+    fn principal(mesh: &Mesh) -> Option<(Self, [f64; 3])> {
+        let mut weighted: Vec<(f64, [f64; 3])> = Vec::with_capacity(mesh.triangles.len());
+        for t in &mesh.triangles {
+            let p = t.map(|i| mesh.vertices.get(i as usize).copied().unwrap_or_default());
+            let (a, b): ([f64; 3], [f64; 3]) = (
+                std::array::from_fn(|k| p[1][k] - p[0][k]),
+                std::array::from_fn(|k| p[2][k] - p[0][k]),
+            );
+            let area = 0.5 * norm(cross(a, b));
+            weighted.push((
+                area,
+                std::array::from_fn(|k| (p[0][k] + p[1][k] + p[2][k]) / 3.0),
+            ));
+        }
+        let total: f64 = weighted.iter().map(|w| w.0).sum();
+        if total <= EPS * EPS {
+            return None;
+        }
+        let centre: [f64; 3] =
+            std::array::from_fn(|k| weighted.iter().map(|(w, c)| w * c[k]).sum::<f64>() / total);
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        for (w, c) in &weighted {
+            let d = nalgebra::Vector3::from(std::array::from_fn::<f64, 3, _>(|k| c[k] - centre[k]));
+            m += d * d.transpose() * (*w / total);
+        }
+        let eigen = nalgebra::SymmetricEigen::new(m);
+        let mut order = [0usize, 1, 2];
+        order.sort_by(|&a, &b| eigen.eigenvalues[b].total_cmp(&eigen.eigenvalues[a]));
+        // Each axis signed so that its largest component is positive: the same plane and axes
+        // for the same mesh, on every machine.
+        let axis = |k: usize| {
+            let v: [f64; 3] = std::array::from_fn(|i| eigen.eigenvectors[(i, order[k])]);
+            let big = (0..3).fold(0, |b, i| if v[i].abs() > v[b].abs() { i } else { b });
+            v.map(|x| if v[big] < 0.0 { -x } else { x })
+        };
+        let (u, v) = (axis(0), axis(1));
+        Some((
+            Self {
+                origin: centre,
+                axes: [u, v],
+            },
+            cross(u, v),
+        ))
+    }
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn norm(a: [f64; 3]) -> f64 {
+    dot(a, a).sqrt()
+}
+
+/// Nodes and the edges between them, in a plan of the part.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Skeleton {
     pub nodes: Vec<Node>,
     pub edges: Vec<[usize; 2]>,
-    /// The part's axes (0 x, 1 y, 2 z) that a node's two coordinates are along.
-    pub axes: [usize; 2],
+    /// The plane the nodes' two coordinates are in.
+    pub plan: Plan,
 }
 
 impl Default for Skeleton {
@@ -54,7 +148,7 @@ impl Default for Skeleton {
         Self {
             nodes: Vec::new(),
             edges: Vec::new(),
-            axes: [0, 1],
+            plan: Plan::of_axes(0, 1),
         }
     }
 }
@@ -71,6 +165,10 @@ pub enum SkeletonError {
     )]
     Large(usize, usize),
 }
+
+/// The raster cell a part's skeleton is traced at from its mesh, metres: the generated
+/// families' skeletons agree with their plans at it.
+pub const SKELETON_CELL: f64 = 0.002;
 
 /// Largest raster [`Skeleton::of_mesh`] builds, cells.
 const MAX_CELLS: usize = 16_000_000;
@@ -111,21 +209,38 @@ impl Skeleton {
         Self::from_graph(&nodes, edges)
     }
 
-    /// The skeleton of `mesh` alone, rasterised at `cell` metres.
+    /// The skeleton of `mesh` alone, rasterised at `cell` metres, in the plane of the mesh's
+    /// two principal axes of largest spread (so in any pose).
     pub fn of_mesh(mesh: &Mesh, cell: f64) -> Result<Self, SkeletonError> {
-        let raster = Raster::section(mesh, cell)?;
+        if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
+            return Err(SkeletonError::Empty);
+        }
+        let (plan, depth) = Plan::principal(mesh).ok_or(SkeletonError::Empty)?;
+        let local = Mesh {
+            vertices: mesh
+                .vertices
+                .iter()
+                .map(|&v| {
+                    let [x, y] = plan.coordinates(v);
+                    [
+                        x,
+                        y,
+                        dot(depth, std::array::from_fn(|k| v[k] - plan.origin[k])),
+                    ]
+                })
+                .collect(),
+            triangles: mesh.triangles.clone(),
+        };
+        let raster = Raster::section(&local, cell)?;
         let thin = raster.thinned();
         let mut skeleton = thin.graph(&raster);
-        skeleton.axes = raster.axes;
+        skeleton.plan = plan;
         Ok(skeleton)
     }
 
-    /// A node's position in the part's frame, 0 along the axis the plan leaves out.
+    /// A node's position in the part's frame, in the skeleton's plane.
     pub fn point(&self, node: &Node) -> [f64; 3] {
-        let mut p = [0.0; 3];
-        p[self.axes[0]] = node.position[0];
-        p[self.axes[1]] = node.position[1];
-        p
+        self.plan.point(node.position)
     }
 
     /// How many nodes of each kind: `[edge, crossing]`.
@@ -154,7 +269,7 @@ impl Skeleton {
         Self {
             nodes,
             edges,
-            axes: [0, 1],
+            plan: Plan::of_axes(0, 1),
         }
     }
 
@@ -165,7 +280,7 @@ impl Skeleton {
         points
             .into_iter()
             .map(|p| {
-                let d = self.distances([p[self.axes[0]], p[self.axes[1]]]);
+                let d = self.distances(self.plan.coordinates(p));
                 d.map(|d| d.map_or(f32::INFINITY, |d| d as f32))
             })
             .collect()
@@ -290,8 +405,6 @@ impl Turn {
 /// A boolean raster of the plan, traced in the [`Turn`]ed frame.
 #[derive(Clone)]
 struct Raster {
-    /// The part's axes along the raster's columns and rows (before the turn).
-    axes: [usize; 2],
     turn: Turn,
     nx: usize,
     ny: usize,
@@ -301,12 +414,9 @@ struct Raster {
 }
 
 impl Raster {
-    /// The mesh's section at middle depth (the axis of least extent), filled by the even-odd
-    /// rule, one empty cell around it.
+    /// The section at middle depth (along z) of a mesh in its plan's coordinates, filled by
+    /// the even-odd rule, one empty cell around it.
     fn section(mesh: &Mesh, cell: f64) -> Result<Self, SkeletonError> {
-        if mesh.triangles.is_empty() || mesh.vertices.is_empty() {
-            return Err(SkeletonError::Empty);
-        }
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for v in &mesh.vertices {
             for k in 0..3 {
@@ -315,11 +425,7 @@ impl Raster {
             }
         }
         let extent = [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]];
-        let depth = (0..3)
-            .min_by(|&a, &b| extent[a].total_cmp(&extent[b]))
-            .unwrap_or(2);
-        let plan: Vec<usize> = (0..3).filter(|&k| k != depth).collect();
-        let (u, v) = (plan[0], plan[1]);
+        let (u, v, depth) = (0, 1, 2);
         if extent[u].min(extent[v]) < 4.0 * cell {
             return Err(SkeletonError::Small(extent[u].min(extent[v]), cell));
         }
@@ -384,7 +490,6 @@ impl Raster {
             }
         }
         Ok(Self {
-            axes: [u, v],
             turn,
             nx,
             ny,
@@ -836,7 +941,7 @@ mod tests {
     fn agree(
         plan: &Skeleton,
         mesh: &Skeleton,
-        to: impl Fn([f64; 2]) -> [f64; 2],
+        to: impl Fn([f64; 3]) -> [f64; 3],
         within: [f64; 2],
         what: &str,
     ) {
@@ -847,7 +952,7 @@ mod tests {
                 .nodes
                 .iter()
                 .filter(|m| m.kind() == n.kind())
-                .map(|m| distance(m.position, to(n.position)))
+                .map(|m| distance(m.position, mesh.plan.coordinates(to(plan.point(n)))))
                 .fold(f64::INFINITY, f64::min);
             let within = within[usize::from(n.kind() == NodeKind::Crossing)];
             assert!(near < within, "{what}: node {n:?} {near} m from the mesh's");
@@ -879,12 +984,13 @@ mod tests {
         }
     }
 
-    /// Invariant: a part of any family with bars, turned within its plane by an angle drawn
-    /// uniformly from a full turn (as an imported file may hold it: another heading), has its
-    /// plan's skeleton turned: the same degrees node for node, the same edge count, each node
-    /// within 5 mm of the turned plan's. 15 parts per family.
+    /// Invariant: a part of any family with bars, in any pose (a rotation drawn uniformly from
+    /// SO(3), Shoemake's method, and a translation of up to 2 m: a wall, a ceiling, another
+    /// heading, as an imported file may hold it), has its plan's skeleton moved with it: the
+    /// same degrees node for node, the same edge count, each node within 5 mm of the moved
+    /// plan's. 15 parts per family.
     #[test]
-    fn a_part_turned_within_its_plane_keeps_its_skeleton() {
+    fn a_part_in_any_pose_keeps_its_skeleton() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
         for family in [
@@ -895,25 +1001,30 @@ mod tests {
         ] {
             for seed in 0..15 {
                 let part = workpiece(family, 300 + seed);
-                let angle: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                let (c, s) = (angle.cos(), angle.sin());
-                let turn = |p: [f64; 2]| [c * p[0] - s * p[1], s * p[0] + c * p[1]];
+                let [u1, u2, u3]: [f64; 3] = std::array::from_fn(|_| rng.random());
+                let tau = std::f64::consts::TAU;
+                let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    (1.0 - u1).sqrt() * (tau * u2).sin(),
+                    (1.0 - u1).sqrt() * (tau * u2).cos(),
+                    u1.sqrt() * (tau * u3).sin(),
+                    u1.sqrt() * (tau * u3).cos(),
+                ));
+                let shift: [f64; 3] = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+                let pose = |p: [f64; 3]| {
+                    let r = q * nalgebra::Vector3::from(p);
+                    [r.x + shift[0], r.y + shift[1], r.z + shift[2]]
+                };
                 let mut mesh = part.mesh.clone();
                 for v in &mut mesh.vertices {
-                    let [x, y] = turn([v[0], v[1]]);
-                    *v = [x, y, v[2]];
+                    *v = pose(*v);
                 }
                 let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
                 agree(
                     &part.skeleton,
                     &skeleton,
-                    turn,
+                    pose,
                     [0.005; 2],
-                    &format!(
-                        "{family:?} seed {} turned {:.1}°",
-                        300 + seed,
-                        angle.to_degrees()
-                    ),
+                    &format!("{family:?} seed {} at {q:?} + {shift:?}", 300 + seed),
                 );
             }
         }
@@ -933,7 +1044,7 @@ mod tests {
             agree(
                 &part.skeleton,
                 &skeleton,
-                |p| p,
+                |p| [p[0], p[2], p[1]],
                 [0.005; 2],
                 &format!("seed {seed}"),
             );

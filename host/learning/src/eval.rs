@@ -9,7 +9,7 @@ use crate::metrics::{metrics, Metrics};
 /// One predicted value against the truth (the paper's Fig. 2 plots these).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
-    /// 0 velocity, 1 orientation.
+    /// 0 velocity, 1 orientation, 2 proximity (its factor).
     pub rule: usize,
     /// The true class index.
     pub class: usize,
@@ -44,22 +44,34 @@ pub fn evaluate(
     let mut values = Vec::with_capacity(data.len());
     let mut injected = Vec::with_capacity(data.len());
     let mut confidence = Vec::with_capacity(data.len());
+    let proximity = model.infers_proximity();
     for (i, &object) in data.object.iter().enumerate() {
         let inferred = model.infer_embedded(data.features_of(i), &embeddings[object])?;
-        classes.push(inferred.class_index);
+        let three = |v: &[usize]| [0, 1, 2].map(|k| v.get(k).copied().unwrap_or(NONE));
+        classes.push(three(&inferred.class_index));
         values.push(inferred.raw_values);
-        injected.push(inferred.rules.map(|r| r.value));
-        confidence.push(inferred.confidence);
+        let rule = |k: usize| inferred.rules.get(k).map_or(0.0, |r| r.value);
+        let threshold = inferred.rules.get(2).map_or(0.0, |r| r.threshold);
+        injected.push([rule(0), rule(1), rule(2), threshold]);
+        confidence.push([0, 1, 2].map(|k| inferred.confidence.get(k).copied().unwrap_or(1.0)));
         progress(1);
     }
     let shapes: Vec<_> = (0..data.len())
         .map(|i| sharpest(data.features_of(i)))
         .collect();
-    let corners = by_shape(&shapes, &data.classes, &data.values, &values);
-    let network = metrics(&data.classes, &data.values, &classes, &values);
-    let injected = metrics(&data.classes, &data.values, &classes, &injected);
+    let two = |c: &[usize; 3]| [c[0], c[1]];
+    let pair = |v: &[f32; 4]| [v[0], v[1]];
+    let corners = by_shape(
+        &shapes,
+        &data.classes.iter().map(two).collect::<Vec<_>>(),
+        &data.values.iter().map(pair).collect::<Vec<_>>(),
+        &values.iter().map(pair).collect::<Vec<_>>(),
+    );
+    let network = metrics(&data.classes, &data.values, &classes, &values, proximity);
+    let injected = metrics(&data.classes, &data.values, &classes, &injected, proximity);
+    let rules = if proximity { 3 } else { 2 };
     let predictions = (0..data.len())
-        .flat_map(|i| (0..2).map(move |k| (i, k)))
+        .flat_map(|i| (0..rules).map(move |k| (i, k)))
         .filter(|&(i, k)| data.classes[i][k] != NONE)
         .map(|(i, k)| Prediction {
             rule: k,

@@ -23,14 +23,28 @@
 
 use knack_core::{SegmentClass, Vec3};
 use knack_formats::Sample;
+use knack_geometry::skeleton::Skeleton;
 use knack_geometry::Segmenter;
 
 /// Distance travelled between two resampled points, metres.
 pub const SAMPLE_SPACING: f32 = 0.004;
 /// Width of a feature vector.
-pub const FEATURES: usize = 6;
+pub const FEATURES: usize = 8;
 /// The feature names, in column order (the model's metadata and the dataset manifest carry them).
-pub const FEATURE_NAMES: [&str; FEATURES] = ["log_time", "speed", "lean", "turn", "spin", "corner"];
+pub const FEATURE_NAMES: [&str; FEATURES] = [
+    "log_time",
+    "speed",
+    "lean",
+    "turn",
+    "spin",
+    "edge_near",
+    "crossing_near",
+    "corner",
+];
+/// Distance beyond which a node counts as far in `edge_near` / `crossing_near` (1), metres:
+/// above the reference's largest proximity threshold (80 mm) by twice the default robot's
+/// settling distance.
+pub const NEAR_RANGE: f32 = 0.15;
 
 /// The column of the speed over the nominal speed.
 pub const SPEED: usize = 1;
@@ -38,8 +52,11 @@ pub const SPEED: usize = 1;
 pub const LEAN: usize = 2;
 /// The column of the turn between consecutive steps, rad.
 pub const TURN: usize = 3;
+/// The column of the distance to the nearest edge node of the workpiece's skeleton, over
+/// [`NEAR_RANGE`] and capped at 1 (1 where there is none); the crossing's follows it.
+pub const EDGE_NEAR: usize = 5;
 /// The column of the corner flag (1 on steps the segmentation calls corners, else 0), the last.
-pub const CORNER_FLAG: usize = 5;
+pub const CORNER_FLAG: usize = 7;
 
 /// What a demonstration is measured against, from the robot it ran on: its nominal speed, and
 /// its lookahead (the controller applies a segment's rules while its lookahead point is on it,
@@ -159,12 +176,18 @@ pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
     r.finish()
 }
 
-/// The features of a resampled trajectory at `pace`: one row per consecutive pair.
-pub fn features(samples: &[Sample], pace: Pace) -> Vec<[f32; FEATURES]> {
+/// The features of a resampled trajectory at `pace` on a workpiece whose skeleton (from its
+/// mesh, [`Skeleton::of_mesh`]) is `skeleton`: one row per consecutive pair.
+pub fn features(samples: &[Sample], pace: Pace, skeleton: &Skeleton) -> Vec<[f32; FEATURES]> {
     let points: Vec<[f64; 3]> = samples
         .iter()
         .map(|s| s.position.map(f64::from).into())
         .collect();
+    let near = skeleton.proximity(points.iter().copied());
+    let near = |i: usize, kind: usize| {
+        near.get(i)
+            .map_or(1.0, |d| f64::from(d[kind].min(NEAR_RANGE) / NEAR_RANGE))
+    };
     let segmented = Segmenter::default().segment(&points, &vec![0; points.len()]);
     // The class at the lookahead point: where the controller applies its rules.
     let ahead = pace.steps_ahead();
@@ -179,7 +202,8 @@ pub fn features(samples: &[Sample], pace: Pace) -> Vec<[f32; FEATURES]> {
         .windows(2)
         .zip(points.windows(2))
         .zip(classes)
-        .map(|((w, p), class)| {
+        .enumerate()
+        .map(|(i, ((w, p), class))| {
             let (a, b) = (&w[0], &w[1]);
             let dt = (b.t - a.t).max(1e-12);
             let length = (b.position - a.position).map(f64::from).norm();
@@ -194,6 +218,8 @@ pub fn features(samples: &[Sample], pace: Pace) -> Vec<[f32; FEATURES]> {
                 axis.dot(&u),
                 turn,
                 spin(a, b),
+                near(i, 0),
+                near(i, 1),
                 corner,
             ]
             .map(|x| x as f32)
@@ -332,8 +358,14 @@ mod tests {
                 nominal_speed: 0.02,
                 lookahead: 0.02,
             },
+            &Skeleton::default(),
         );
         assert_eq!(f.len(), 10);
+        assert!(
+            f.iter()
+                .all(|r| r[EDGE_NEAR] == 1.0 && r[EDGE_NEAR + 1] == 1.0),
+            "no node: far"
+        );
         for (i, row) in f.iter().enumerate() {
             assert!(
                 (row[SPEED] - 2.0).abs() < 1e-3,
@@ -347,8 +379,8 @@ mod tests {
             );
             assert_eq!(
                 &row[LEAN..],
-                &[0.0, 0.0, 0.0, 0.0],
-                "straight, no lean, no spin"
+                &[0.0, 0.0, 0.0, 1.0, 1.0, 0.0],
+                "straight, no lean, no spin, no node near"
             );
         }
     }

@@ -21,8 +21,8 @@ use crate::features::{
     features, pace_warning, resample, straight_pace, straight_steady_state, Pace, FEATURES,
     FEATURE_NAMES, SAMPLE_SPACING,
 };
-use crate::labels::target_of;
-use knack_core::{Rule, RuleKind, Target};
+use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
+use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
 use knack_formats::{Mesh, Sample};
 use knack_geometry::{Cloud, CloudSpec};
 use std::collections::HashMap;
@@ -30,8 +30,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use tract_onnx::prelude::*;
 
-/// The model format this build reads (written by `train/knack_train/export.py`).
-pub const FORMAT: &str = "knack-rules/4";
+/// The model format this build writes (`train/knack_train/export.py`): a velocity, an
+/// orientation and a proximity head. It also reads [`FORMAT_WITHOUT_PROXIMITY`].
+pub const FORMAT: &str = "knack-rules/5";
+/// The format before the proximity head (0.9.0's models): two rules, six features.
+pub const FORMAT_WITHOUT_PROXIMITY: &str = "knack-rules/4";
 const INPUTS: [&str; 7] = [
     "features",
     "mask",
@@ -41,9 +44,10 @@ const INPUTS: [&str; 7] = [
     "sa2_centroids",
     "sa2_groups",
 ];
-const OUTPUTS: [&str; 4] = [
+const OUTPUTS: [&str; 5] = [
     "velocity_logits",
     "orientation_logits",
+    "proximity_logits",
     "values",
     "cad_embedding",
 ];
@@ -80,6 +84,10 @@ pub struct RuleModel {
     family: String,
     robot: TrainedRobot,
     seen: Option<Seen>,
+    /// The feature columns the model reads, by index into [`FEATURE_NAMES`], in its order.
+    columns: Vec<usize>,
+    /// The model has the proximity head (format 5).
+    proximity: bool,
 }
 
 /// The robot a model's training demonstrations ran on, from its metadata.
@@ -95,7 +103,8 @@ pub struct TrainedRobot {
 #[derive(Clone, Debug)]
 pub struct CadEmbedding(Tensor);
 
-/// Inferred rules (velocity, then orientation), with the probability of each chosen class.
+/// Inferred rules (velocity, orientation and, from a model with the proximity head, proximity),
+/// with the probability of each chosen class.
 ///
 /// The network chooses each rule's class and regresses its value. A rule it targets at
 /// straights gets the value the demonstration itself shows there instead, where the
@@ -103,13 +112,15 @@ pub struct CadEmbedding(Tensor);
 /// test sets: MODELS.md); corners are too short to settle and keep the network's value.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Inference {
-    pub rules: [Rule; 2],
-    pub confidence: [f32; 2],
-    pub class_index: [usize; 2],
+    pub rules: Vec<Rule>,
+    pub confidence: Vec<f32>,
+    /// Each rule's class index (for the proximity rule into `labels::PROXIMITY_CLASSES`).
+    pub class_index: Vec<usize>,
     /// The regression values as the network gave them (what `knack eval` scores, as the
     /// trainer does), before a `none` class neutralises them or a steady-state reading
-    /// replaces them.
-    pub raw_values: [f32; 2],
+    /// replaces them: velocity factor, tilt, proximity factor and proximity threshold (1 and
+    /// 0 from a model without the proximity head).
+    pub raw_values: [f32; 4],
     /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: its
     /// pace far from its robot's ([`pace_warning`]), or its length or pace outside what the
     /// model was trained on ([`Seen`]). The rules are inferred all the same.
@@ -196,19 +207,17 @@ impl RuleModel {
                 .cloned()
                 .ok_or_else(|| incompatible(format!("metadata `{k}` is missing")))
         };
-        if get("format")? != FORMAT {
-            return Err(incompatible(format!(
-                "format {:?}, this build reads {FORMAT:?}",
-                get("format")?
-            )));
-        }
-        let names = FEATURE_NAMES.join(",");
-        if get("features")? != names {
-            return Err(incompatible(format!(
-                "features {:?}, expected {names:?}",
-                get("features")?
-            )));
-        }
+        let format = get("format")?;
+        let proximity = match format.as_str() {
+            FORMAT => true,
+            FORMAT_WITHOUT_PROXIMITY => false,
+            _ => {
+                return Err(incompatible(format!(
+                "format {format:?}, this build reads {FORMAT:?} and {FORMAT_WITHOUT_PROXIMITY:?}"
+            )))
+            }
+        };
+        let columns = feature_columns(&get("features")?, proximity).map_err(incompatible)?;
         let spacing: f32 = get("sample_spacing_m")?
             .parse()
             .map_err(|_| incompatible("bad sample_spacing_m".into()))?;
@@ -245,15 +254,20 @@ impl RuleModel {
             .output_outlets()
             .map_err(|e| unreadable(e.to_string()))?
             .len();
-        if outputs != OUTPUTS.len() {
+        let expected: Vec<&str> = OUTPUTS
+            .iter()
+            .copied()
+            .filter(|&o| proximity || o != "proximity_logits")
+            .collect();
+        if outputs != expected.len() {
             return Err(incompatible(format!(
-                "{outputs} outputs, expected {OUTPUTS:?}"
+                "{outputs} outputs, expected {expected:?}"
             )));
         }
         let steps = model.symbols.sym("steps");
         let [l1, l2] = cloud.levels;
         let facts: [InferenceFact; 7] = [
-            f32::fact([1.to_dim(), steps.to_dim(), FEATURES.to_dim()]).into(),
+            f32::fact([1.to_dim(), steps.to_dim(), columns.len().to_dim()]).into(),
             f32::fact([1.to_dim(), steps.to_dim()]).into(),
             f32::fact([1, cloud.points, 3]).into(),
             i64::fact([1, l1.centroids]).into(),
@@ -280,6 +294,8 @@ impl RuleModel {
             family: get("family")?,
             robot,
             seen,
+            columns,
+            proximity,
         };
         // A graph that cannot be planned fails here, not at the first demonstration.
         model
@@ -317,6 +333,11 @@ impl RuleModel {
         &self.family
     }
 
+    /// True when the model infers proximity rules (it has the proximity head).
+    pub fn infers_proximity(&self) -> bool {
+        self.proximity
+    }
+
     /// The robot the model's training demonstrations ran on.
     pub fn trained_robot(&self) -> &TrainedRobot {
         &self.robot
@@ -333,7 +354,8 @@ impl RuleModel {
         pace: Pace,
     ) -> Result<Inference, ModelError> {
         let cloud = self.cloud.cloud(cad, CLOUD_SEED);
-        let features = features(&resample(demo.iter().copied()), pace);
+        let skeleton = crate::dataset::mesh_skeleton(cad);
+        let features = features(&resample(demo.iter().copied()), pace, &skeleton);
         let mut warnings: Vec<String> = pace_warning(&features, pace).into_iter().collect();
         if let Some(seen) = &self.seen {
             warnings.extend(seen.unusual(&features));
@@ -384,12 +406,16 @@ impl RuleModel {
         }
         let t = features.len();
         let padded = t.div_ceil(LENGTH_BUCKET) * LENGTH_BUCKET;
-        let mut flat: Vec<f32> = features.iter().flatten().copied().collect();
-        flat.resize(padded * FEATURES, 0.0);
+        let width = self.columns.len();
+        let mut flat: Vec<f32> = features
+            .iter()
+            .flat_map(|row| self.columns.iter().map(|&c| row[c]))
+            .collect();
+        flat.resize(padded * width, 0.0);
         let mut mask = vec![1.0f32; t];
         mask.resize(padded, 0.0);
         let inputs: TVec<TValue> = tvec![
-            tensor_from(&[1, padded, FEATURES], flat)?.into(),
+            tensor_from(&[1, padded, width], flat)?.into(),
             tensor_from(&[1, padded], mask)?.into(),
             cad.0.clone().into(),
         ];
@@ -404,7 +430,11 @@ impl RuleModel {
                 .copied()
                 .collect())
         };
-        let (v, o, values) = (view(0)?, view(1)?, view(2)?);
+        let (v, o) = (view(0)?, view(1)?);
+        let (p, values) = match self.proximity {
+            true => (Some(view(2)?), view(3)?),
+            false => (None, view(2)?),
+        };
         let pick = |logits: &[f32]| {
             let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
             let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
@@ -414,10 +444,8 @@ impl RuleModel {
         };
         let (vc, vp) = pick(&v);
         let (oc, op) = pick(&o);
-        let raw = [
-            values.first().copied().unwrap_or(1.0),
-            values.get(1).copied().unwrap_or(0.0),
-        ];
+        let neutral = [1.0, 0.0, 1.0, 0.0];
+        let raw: [f32; 4] = std::array::from_fn(|k| values.get(k).copied().unwrap_or(neutral[k]));
         let steady = straight_steady_state(features);
         let rule = |kind: RuleKind, class: usize, k: usize| {
             let target = target_of(class);
@@ -427,24 +455,64 @@ impl RuleModel {
                 (Target::Straight, Some(read)) => read.clamp(lo, hi),
                 _ => raw[k].clamp(lo, hi),
             };
-            Rule {
-                kind,
-                target,
-                value,
-                threshold: 0.0,
-            }
+            Rule::new(kind, target, value)
         };
-        Ok(Inference {
-            rules: [
+        let mut inference = Inference {
+            rules: vec![
                 rule(RuleKind::VelocityScale, vc, 0),
                 rule(RuleKind::OrientationOffset, oc, 1),
             ],
-            confidence: [vp, op],
-            class_index: [vc, oc],
+            confidence: vec![vp, op],
+            class_index: vec![vc, oc],
             raw_values: raw,
             warnings: Vec::new(),
-        })
+        };
+        if let Some(p) = p {
+            let (pc, pp) = pick(&p);
+            inference.rules.push(proximity_rule(pc, raw[2], raw[3]));
+            inference.confidence.push(pp);
+            inference.class_index.push(pc);
+        }
+        Ok(inference)
     }
+}
+
+/// The proximity rule of class `class` (into [`PROXIMITY_CLASSES`]): the network's factor and
+/// threshold, clamped to their ranges; neutral for `none`.
+fn proximity_rule(class: usize, factor: f32, threshold: f32) -> Rule {
+    let target = PROXIMITY_CLASSES
+        .get(class)
+        .copied()
+        .unwrap_or(Target::None);
+    if class == NONE || target == Target::None {
+        return Rule::proximity(Target::None, 1.0, 0.0);
+    }
+    let (lo, hi) = RuleKind::ProximityScale.range();
+    Rule::proximity(
+        target,
+        factor.clamp(lo, hi),
+        threshold.clamp(0.0, MAX_THRESHOLD_M),
+    )
+}
+
+/// The feature columns a model reads, by index into [`FEATURE_NAMES`]: all of them for a model
+/// with the proximity head, this build's but the node distances for one without (0.9.0's).
+fn feature_columns(names: &str, proximity: bool) -> Result<Vec<usize>, String> {
+    let wanted: Vec<&str> = FEATURE_NAMES
+        .iter()
+        .copied()
+        .filter(|n| proximity || !n.ends_with("_near"))
+        .collect();
+    if names != wanted.join(",") {
+        return Err(format!(
+            "features {names:?}, expected {:?}",
+            wanted.join(",")
+        ));
+    }
+    Ok(wanted
+        .iter()
+        .filter_map(|w| FEATURE_NAMES.iter().position(|n| n == w))
+        .collect())
 }
 
 fn run_error(e: TractError) -> ModelError {

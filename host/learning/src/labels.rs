@@ -17,6 +17,14 @@ pub fn class_names() -> [&'static str; 3] {
     CLASSES.map(Target::name)
 }
 
+/// A proximity rule's classes in index order: 0 edge, 1 crossing, 2 none.
+pub const PROXIMITY_CLASSES: [Target; 3] = [Target::Edge, Target::Crossing, Target::None];
+
+/// The proximity classes' names in index order (the dataset manifest lists them).
+pub fn proximity_class_names() -> [&'static str; 3] {
+    PROXIMITY_CLASSES.map(Target::name)
+}
+
 /// The index of `target` among its kind's targets ([`knack_core::RuleKind::targets`]): a
 /// proximity rule's `edge` is 0 and `crossing` 1, as `straight` and `corner` are for the others.
 pub fn class_index(target: Target) -> usize {

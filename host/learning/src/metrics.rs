@@ -1,8 +1,10 @@
 //! Evaluation metrics, defined as in docs/formats.md and `train/knack_train/metrics.py` (the two
 //! must agree to 1e-4 on the same model and split): macro F1 over straight / corner / none per
-//! rule, leaving out a class absent from both truth and prediction; MAE per rule over samples
-//! whose true class is not none; combined F1 = mean of the two rules' macro F1; the expected
-//! calibration error of each rule's class confidence ([`calibration_error`]).
+//! rule (edge / crossing / none for the proximity rule), leaving out a class absent from both
+//! truth and prediction; MAE per rule over samples whose true class is not none, and the
+//! proximity threshold's; combined F1 = mean of the velocity and orientation rules' macro F1
+//! (the paper's); the expected calibration error of each rule's class confidence
+//! ([`calibration_error`]).
 
 use crate::labels::NONE;
 use serde::{Deserialize, Serialize};
@@ -47,6 +49,14 @@ pub struct Injected {
     pub orientation_offset: ValueError,
 }
 
+/// F1 and MAE of the proximity rule, and the MAE of its threshold, metres.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProximityScore {
+    pub f1: f64,
+    pub mae: f64,
+    pub threshold_mae: f64,
+}
+
 /// The metrics JSON (`knack eval`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
@@ -54,6 +64,9 @@ pub struct Metrics {
     pub n: usize,
     pub velocity_scale: RuleScore,
     pub orientation_offset: RuleScore,
+    /// For a model with the proximity head.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proximity_scale: Option<ProximityScore>,
     pub combined_f1: f64,
     /// The value MAE of the rules as `infer` and `transfer` give them (neutral where the class
     /// is `none`, steady-state readings on straights: see `infer::Inference`).
@@ -69,6 +82,8 @@ pub struct Metrics {
 pub struct Calibration {
     pub velocity_scale: f64,
     pub orientation_offset: f64,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proximity_scale: Option<f64>,
 }
 
 /// Bins of [`calibration_error`].
@@ -97,35 +112,46 @@ pub fn calibration_error(truth: &[usize], pred: &[usize], confidence: &[f32]) ->
 }
 
 /// The metrics of predicted classes and values against the truth, per rule (velocity,
-/// orientation).
+/// orientation, proximity: classes `[usize; 3]`, values `[f32; 4]` with the proximity
+/// threshold last), the proximity rule's only when `proximity` (the model has its head).
 pub fn metrics(
-    true_class: &[[usize; 2]],
-    true_value: &[[f32; 2]],
-    pred_class: &[[usize; 2]],
-    pred_value: &[[f32; 2]],
+    true_class: &[[usize; 3]],
+    true_value: &[[f32; 4]],
+    pred_class: &[[usize; 3]],
+    pred_value: &[[f32; 4]],
+    proximity: bool,
 ) -> Metrics {
-    let score = |k: usize| {
-        let t: Vec<usize> = true_class.iter().map(|c| c[k]).collect();
-        let p: Vec<usize> = pred_class.iter().map(|c| c[k]).collect();
-        let errors: Vec<f64> = (0..t.len())
-            .filter(|&i| t[i] != NONE)
-            .map(|i| f64::from((pred_value[i][k] - true_value[i][k]).abs()))
+    // The MAE of value column `v` over the samples whose rule `k` is active.
+    let mae = |k: usize, v: usize| {
+        let errors: Vec<f64> = (0..true_class.len())
+            .filter(|&i| true_class[i][k] != NONE)
+            .map(|i| f64::from((pred_value[i][v] - true_value[i][v]).abs()))
             .collect();
-        let mae = if errors.is_empty() {
+        if errors.is_empty() {
             0.0
         } else {
             errors.iter().sum::<f64>() / errors.len() as f64
-        };
-        RuleScore {
-            f1: macro_f1(&t, &p),
-            mae,
         }
+    };
+    let f1 = |k: usize| {
+        let t: Vec<usize> = true_class.iter().map(|c| c[k]).collect();
+        let p: Vec<usize> = pred_class.iter().map(|c| c[k]).collect();
+        macro_f1(&t, &p)
+    };
+    let score = |k: usize| RuleScore {
+        f1: f1(k),
+        mae: mae(k, k),
     };
     let (velocity_scale, orientation_offset) = (score(0), score(1));
     Metrics {
         n: true_class.len(),
         velocity_scale,
         orientation_offset,
+        proximity_scale: proximity.then(|| ProximityScore {
+            f1: f1(2),
+            mae: mae(2, 2),
+            threshold_mae: mae(2, 3),
+        }),
         combined_f1: (velocity_scale.f1 + orientation_offset.f1) / 2.0,
         injected: None,
         calibration: None,
@@ -137,9 +163,9 @@ impl Metrics {
     /// confidence of the predicted class `pred_class`).
     pub fn with_calibration(
         mut self,
-        true_class: &[[usize; 2]],
-        pred_class: &[[usize; 2]],
-        confidence: &[[f32; 2]],
+        true_class: &[[usize; 3]],
+        pred_class: &[[usize; 3]],
+        confidence: &[[f32; 3]],
     ) -> Self {
         let ece = |k: usize| {
             let t: Vec<usize> = true_class.iter().map(|c| c[k]).collect();
@@ -150,6 +176,7 @@ impl Metrics {
         self.calibration = Some(Calibration {
             velocity_scale: ece(0),
             orientation_offset: ece(1),
+            proximity_scale: self.proximity_scale.map(|_| ece(2)),
         });
         self
     }

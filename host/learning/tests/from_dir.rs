@@ -158,7 +158,7 @@ fn a_folder_of_parts_makes_the_same_files_on_one_and_two_threads() {
     assert_eq!(splits.iter().map(|s| s.len()).sum::<usize>(), 22);
     for s in &splits {
         assert!(s.object.iter().all(|&o| o < s.clouds.len()));
-        for (&[vc, oc], &[vv, ov]) in s.classes.iter().zip(&s.values) {
+        for (&[vc, oc, _], &[vv, ov, _, _]) in s.classes.iter().zip(&s.values) {
             // Velocity: none is 1.0, else U(0.1, 0.9) or U(1.1, 3.0); orientation: none is 0.0,
             // else ±U(0.1, 0.5) rad.
             assert!(vc < 3 && oc < 3, "classes {vc}, {oc}");

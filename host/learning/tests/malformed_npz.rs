@@ -19,6 +19,9 @@ struct Split {
     velocity_value: Array1<f32>,
     orientation_class: Array1<i64>,
     orientation_value: Array1<f32>,
+    proximity_class: Array1<i64>,
+    proximity_value: Array1<f32>,
+    proximity_threshold: Array1<f32>,
     points: Array3<f32>,
     sa1_centroids: Array2<i32>,
     sa1_groups: Array3<i32>,
@@ -35,6 +38,9 @@ fn valid() -> Split {
         velocity_value: Array1::from(vec![0.5, 1.0]),
         orientation_class: Array1::from(vec![1, 2]),
         orientation_value: Array1::from(vec![0.2, 0.0]),
+        proximity_class: Array1::from(vec![1, 2]),
+        proximity_value: Array1::from(vec![0.7, 1.0]),
+        proximity_threshold: Array1::from(vec![0.05, 0.0]),
         points: Array3::from_shape_fn((1, 8, 3), |(_, p, c)| (p + c) as f32 * 0.01),
         sa1_centroids: Array2::from_shape_fn((1, 4), |(_, i)| (2 * i) as i32),
         sa1_groups: Array3::from_shape_fn((1, 4, 2), |(_, i, j)| (2 * i + j) as i32),
@@ -62,6 +68,9 @@ fn write(dir: &Path, s: &Split, skip: Option<&str>) {
     );
     put!(
         orientation_value,
+        proximity_class,
+        proximity_value,
+        proximity_threshold,
         points,
         sa1_centroids,
         sa1_groups,
@@ -146,6 +155,9 @@ fn classes_workpieces_and_pointnet_indices_out_of_range_are_refused() {
     s.orientation_class[0] = -1;
     refused(&s, None, "array orientation_class: sample 0 has class -1");
     let mut s = valid();
+    s.proximity_class[1] = 3;
+    refused(&s, None, "array proximity_class: sample 1 has class 3");
+    let mut s = valid();
     s.object[1] = 1;
     refused(
         &s,
@@ -175,6 +187,9 @@ fn values_that_are_not_finite_are_refused_naming_the_array() {
     let mut s = valid();
     s.orientation_value[1] = f32::INFINITY;
     refused(&s, None, "array orientation_value: sample 1 is inf");
+    let mut s = valid();
+    s.proximity_threshold[0] = f32::NAN;
+    refused(&s, None, "array proximity_threshold: sample 0 is NaN");
     let mut s = valid();
     s.points[[0, 5, 1]] = f32::NEG_INFINITY;
     refused(&s, None, "array points: workpiece 0 point 5 is -inf");

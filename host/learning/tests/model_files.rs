@@ -40,7 +40,8 @@ fn unusable_model_files_are_refused_with_a_reason() {
     assert!(text.contains("not a readable ONNX model"), "{text}");
     let (_, text) = refused(dir.path(), "empty.onnx", b"");
     assert!(text.contains("model"), "{text}");
-    let format = knack_learning::infer::FORMAT.as_bytes();
+    // The bundled model is of the format before the proximity head.
+    let format = knack_learning::infer::FORMAT_WITHOUT_PROXIMITY.as_bytes();
     let at = good
         .windows(format.len())
         .position(|w| w == format)

@@ -52,7 +52,7 @@ fn answers_do_not_depend_on_pose_or_pace() {
                 .infer_demonstration(&demo, &part.mesh, pace)
                 .unwrap()
                 .rules;
-            let same = |what: String, got: [Rule; 2]| {
+            let same = |what: String, got: Vec<Rule>| {
                 for (k, tolerance) in [(0, 0.02), (1, 0.01)] {
                     assert_eq!(
                         got[k].target, base[k].target,

@@ -17,7 +17,8 @@ fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
         knack_core::ControlParams::default(),
     )
     .unwrap();
-    straight_steady_state(&features(&demo, Pace::of(&ControlParams::default())))
+    let far = knack_geometry::skeleton::Skeleton::default();
+    straight_steady_state(&features(&demo, Pace::of(&ControlParams::default()), &far))
 }
 
 fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {

@@ -6,13 +6,9 @@ use anyhow::{Context, Result};
 use knack_core::{Proximity, SegmentClass, Waypoint};
 use knack_formats::Mesh;
 use knack_formats::{output, path_csv, read_mesh_scaled};
-use knack_geometry::skeleton::{NodeKind, Skeleton};
+use knack_geometry::skeleton::{NodeKind, Skeleton, SKELETON_CELL};
 use knack_geometry::Segmenter;
 use std::path::PathBuf;
-
-/// The raster cell the skeleton of a `--cad` mesh is traced at, metres (the generated
-/// families' skeletons agree with their plans at this cell).
-const SKELETON_CELL: f64 = 0.002;
 
 /// Tag every waypoint straight or corner (the turn over a sliding window); write the tagged path CSV: the
 /// path as prepared (metres, duplicates dropped, steps resampled to at most 2 mm) and tagged.

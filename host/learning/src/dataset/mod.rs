@@ -14,13 +14,15 @@ mod write;
 
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
-pub use rules::draw_rules;
+pub use rules::{draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
 
 use crate::features::{features, Pace, Resampler, FEATURES};
 use crate::recording::{Recorder, Recording};
 use knack_core::{ControlParams, Path, Rule, RuleSet};
+use knack_formats::Mesh;
 use knack_formats::Sample;
+use knack_geometry::skeleton::{NodeKind, Skeleton, SKELETON_CELL};
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
 use knack_live::simulate::{simulate, SimulateError};
 use knack_live::HostPath;
@@ -29,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 5;
+pub const GENERATOR_VERSION: u32 = 6;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -114,11 +116,11 @@ impl Draw for Spec {
     }
 }
 
-/// One demonstration: its features and its rules.
+/// One demonstration: its features and its rules (velocity, orientation, proximity).
 #[derive(Clone, Debug)]
 pub struct Demo {
     pub features: Vec<[f32; FEATURES]>,
-    pub rules: [Rule; 2],
+    pub rules: [Rule; 3],
 }
 
 /// One object: its cloud and its demonstrations.
@@ -211,29 +213,53 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let tagged = Segmenter::default().tag(&part.path());
     let path = knack_live::host_path(&tagged).map_err(|e| fail(e.to_string()))?;
     let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
+    // Windows' bars make crossings: the reference draws proximity rules for them. The path is
+    // tagged from the generator's plan (the physics); the features read the mesh's skeleton,
+    // as inference must.
+    let nodes = match spec.family {
+        Family::Window => part.skeleton.counts().map(|n| n > 0),
+        _ => [false; 2],
+    };
     let demos = demos(
         &path,
+        &mesh_skeleton(&part.mesh),
         (spec.robot, spec.recording),
         spec.demos_on(index),
-        (spec.seed, index),
+        (spec.seed, index, nodes),
     )?;
     Ok(Object { cloud, demos })
 }
 
+/// The skeleton the features read: the mesh's, as [`Skeleton::of_mesh`] traces it; none
+/// (every node far) where the mesh has none.
+pub fn mesh_skeleton(mesh: &Mesh) -> Skeleton {
+    Skeleton::of_mesh(mesh, SKELETON_CELL).unwrap_or_default()
+}
+
+/// Which node types (`[edge, crossing]`) `skeleton` has.
+pub fn node_types(skeleton: &Skeleton) -> [bool; 2] {
+    [NodeKind::Edge, NodeKind::Crossing].map(|k| skeleton.nodes.iter().any(|n| n.kind() == k))
+}
+
 /// `count` demonstrations on `path` of object `index` of the dataset seeded `seed`, by `robot`
 /// as `recording` records them, each with rules drawn from the object's rule stream in turn
-/// and its recording noise from a stream of its own (so the rules do not depend on it).
+/// (a proximity rule, for a part with `nodes` of the types `[edge, crossing]`, from a stream
+/// of its own) and its recording noise from another (so the rules do not depend on it); the
+/// features read `skeleton`.
 fn demos(
     path: &HostPath,
+    skeleton: &Skeleton,
     (robot, recording): (ControlParams, Recording),
     count: usize,
-    (seed, index): (u64, usize),
+    (seed, index, nodes): (u64, usize, [bool; 2]),
 ) -> Result<Vec<Demo>, DatasetError> {
     let mut rng = ChaCha8Rng::seed_from_u64(mix(seed, index, 2));
+    let mut near = ChaCha8Rng::seed_from_u64(mix(seed, index, 6));
     let noise = mix(seed, index, 4);
     (0..count)
         .map(|k| {
-            let rules = draw_rules(&mut rng);
+            let [velocity, orientation] = draw_rules(&mut rng);
+            let rules = [velocity, orientation, draw_proximity(&mut near, nodes)];
             let set = RuleSet::new(&rules).map_err(|e| DatasetError::Object {
                 object: index,
                 what: e.to_string(),
@@ -241,7 +267,7 @@ fn demos(
             let recorder = recording.recorder(robot.rate_hz, mix(noise, k, 5));
             let samples = demonstrate_recorded(path, &set, robot, recorder)?;
             Ok(Demo {
-                features: features(&samples, Pace::of(&robot)),
+                features: features(&samples, Pace::of(&robot), skeleton),
                 rules,
             })
         })

@@ -347,11 +347,14 @@ impl Draw for PartsSpec<'_> {
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError> {
         let part = &self.parts.parts[self.part_index(index)];
         let cloud = cloud.cloud(&part.mesh, mix(self.seed, index, 1));
+        // The user's parts: their own skeletons for the features; no proximity rules drawn
+        // (their paths carry no plan distances to run one on).
         let made = demos(
             &part.path,
+            &super::mesh_skeleton(&part.mesh),
             (self.robot, self.recording),
             self.demos_on(index),
-            (self.seed, index),
+            (self.seed, index, [false; 2]),
         );
         let demos = made.map_err(|e| {
             let what = match e {

@@ -16,8 +16,10 @@ pub struct SplitData {
     pub offsets: Vec<usize>,
     /// Sample `i`'s workpiece: an index into `clouds`.
     pub object: Vec<usize>,
-    pub classes: Vec<[usize; 2]>,
-    pub values: Vec<[f32; 2]>,
+    /// Per sample: the velocity, orientation and proximity rule's class index.
+    pub classes: Vec<[usize; 3]>,
+    /// Per sample: the three rules' values and the proximity rule's threshold, metres.
+    pub values: Vec<[f32; 4]>,
     pub clouds: Vec<Cloud>,
 }
 
@@ -51,6 +53,9 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
     let vv: Array1<f32> = npz.array("velocity_value")?;
     let oc: Array1<i64> = npz.array("orientation_class")?;
     let ov: Array1<f32> = npz.array("orientation_value")?;
+    let pc: Array1<i64> = npz.array("proximity_class")?;
+    let pv: Array1<f32> = npz.array("proximity_value")?;
+    let pt: Array1<f32> = npz.array("proximity_threshold")?;
     let points: Array3<f32> = npz.array("points")?;
     let c1: Array2<i32> = npz.array("sa1_centroids")?;
     let g1: Array3<i32> = npz.array("sa1_groups")?;
@@ -69,6 +74,9 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
         ("velocity_value", vv.len()),
         ("orientation_class", oc.len()),
         ("orientation_value", ov.len()),
+        ("proximity_class", pc.len()),
+        ("proximity_value", pv.len()),
+        ("proximity_threshold", pt.len()),
     ] {
         if len != n {
             return Err(bad(format!("array {name}: {len} labels for {n} samples")));
@@ -78,7 +86,12 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
         format!("row {} column {}", i / FEATURES, i % FEATURES)
     })
     .map_err(&bad)?;
-    for (name, values) in [("velocity_value", &vv), ("orientation_value", &ov)] {
+    for (name, values) in [
+        ("velocity_value", &vv),
+        ("orientation_value", &ov),
+        ("proximity_value", &pv),
+        ("proximity_threshold", &pt),
+    ] {
         finite(name, values.iter(), |i| format!("sample {i}")).map_err(&bad)?;
     }
     let per_cloud = points.shape()[1] * 3;
@@ -119,9 +132,10 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
             })
             .collect::<Result<Vec<usize>, _>>()
     };
-    let (vc, oc) = (
+    let (vc, oc, pc) = (
         class("velocity_class", &vc)?,
         class("orientation_class", &oc)?,
+        class("proximity_class", &pc)?,
     );
     // The array as read, in row order, without a second copy.
     let features = match features.is_standard_layout() {
@@ -132,8 +146,8 @@ pub fn read_split(dir: &Path, split: &str) -> Result<SplitData, FileError> {
         features,
         offsets,
         object,
-        classes: vc.into_iter().zip(oc).map(|(a, b)| [a, b]).collect(),
-        values: vv.iter().zip(&ov).map(|(&a, &b)| [a, b]).collect(),
+        classes: (0..n).map(|i| [vc[i], oc[i], pc[i]]).collect(),
+        values: (0..n).map(|i| [vv[i], ov[i], pv[i], pt[i]]).collect(),
         clouds,
     })
 }

@@ -1,7 +1,10 @@
 //! Random rules as in the reference implementation (docs/design.md): a velocity rule active with p = 2/3, factor
 //! U(0.1, 0.9) or U(1.1, 3.0) half each; an orientation rule active with p = 1/2, tilt
-//! ±U(0.1, 0.5) rad; each active rule targets straight or corner half each. Inactive rules are
-//! labelled class `none` with the neutral value (1.0, 0.0).
+//! ±U(0.1, 0.5) rad; each active rule targets straight or corner half each. On a part whose
+//! skeleton has nodes, a proximity rule active with p = 1/2, targeting edge or crossing half
+//! each (the type the part has, if it has one), threshold U(20, 80) mm, factor U(0.5, 0.9) or
+//! U(1.1, 1.5) half each. Inactive rules are labelled class `none` with the neutral value
+//! (1.0, 0.0, 1.0; threshold 0).
 
 use knack_core::{Rule, RuleKind, Target};
 use rand::Rng;
@@ -11,6 +14,33 @@ fn target(rng: &mut impl Rng) -> Target {
         Target::Straight
     } else {
         Target::Corner
+    }
+}
+
+/// A proximity rule for a part with edge nodes and crossings as `nodes` says (`[edge,
+/// crossing]` present), drawn from its own stream so that the other rules do not depend on it.
+pub fn draw_proximity(rng: &mut impl Rng, nodes: [bool; 2]) -> Rule {
+    let target = match nodes {
+        [true, true] => Some(if rng.random_bool(0.5) {
+            Target::Edge
+        } else {
+            Target::Crossing
+        }),
+        [true, false] => Some(Target::Edge),
+        [false, true] => Some(Target::Crossing),
+        [false, false] => None,
+    };
+    match target {
+        Some(target) if rng.random_bool(0.5) => {
+            let threshold = rng.random_range(0.02..0.08);
+            let factor = if rng.random_bool(0.5) {
+                rng.random_range(0.5..0.9)
+            } else {
+                rng.random_range(1.1..1.5)
+            };
+            Rule::proximity(target, factor, threshold)
+        }
+        _ => Rule::proximity(Target::None, 1.0, 0.0),
     }
 }
 

@@ -6,7 +6,7 @@
 
 use super::{split, DatasetError, Draw, Object, GENERATOR_VERSION};
 use crate::features::{CORNER_FLAG, FEATURES, FEATURE_NAMES, SAMPLE_SPACING};
-use crate::labels::{class_index, class_names};
+use crate::labels::{class_index, class_names, proximity_class_names};
 use knack_formats::npz::{ArrayId, NpzStream};
 use knack_formats::{output, FileError};
 use knack_geometry::{CloudSpec, Segmenter};
@@ -16,7 +16,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 /// Names, in order, of the arrays in each split's `.npz`.
-pub const ARRAYS: [&str; 12] = [
+pub const ARRAYS: [&str; 15] = [
     "features",
     "offsets",
     "object",
@@ -24,6 +24,9 @@ pub const ARRAYS: [&str; 12] = [
     "velocity_value",
     "orientation_class",
     "orientation_value",
+    "proximity_class",
+    "proximity_value",
+    "proximity_threshold",
     "points",
     "sa1_centroids",
     "sa1_groups",
@@ -49,7 +52,7 @@ type Statistics = ([f64; FEATURES], [f64; FEATURES]);
 /// One split's arrays, in [`ARRAYS`] order.
 struct SplitWriter {
     npz: NpzStream,
-    ids: [ArrayId; 12],
+    ids: [ArrayId; 15],
     offset: i64,
     objects: usize,
     samples: usize,
@@ -68,11 +71,14 @@ impl SplitWriter {
             npz.array::<f32>(ARRAYS[4], &[])?,
             npz.array::<i64>(ARRAYS[5], &[])?,
             npz.array::<f32>(ARRAYS[6], &[])?,
-            npz.array::<f32>(ARRAYS[7], &[cloud.points, 3])?,
-            npz.array::<i32>(ARRAYS[8], &[l1.centroids])?,
-            npz.array::<i32>(ARRAYS[9], &[l1.centroids, l1.samples])?,
-            npz.array::<i32>(ARRAYS[10], &[l2.centroids])?,
-            npz.array::<i32>(ARRAYS[11], &[l2.centroids, l2.samples])?,
+            npz.array::<i64>(ARRAYS[7], &[])?,
+            npz.array::<f32>(ARRAYS[8], &[])?,
+            npz.array::<f32>(ARRAYS[9], &[])?,
+            npz.array::<f32>(ARRAYS[10], &[cloud.points, 3])?,
+            npz.array::<i32>(ARRAYS[11], &[l1.centroids])?,
+            npz.array::<i32>(ARRAYS[12], &[l1.centroids, l1.samples])?,
+            npz.array::<i32>(ARRAYS[13], &[l2.centroids])?,
+            npz.array::<i32>(ARRAYS[14], &[l2.centroids, l2.samples])?,
         ];
         let offsets = ids[1];
         let mut w = Self {
@@ -90,7 +96,8 @@ impl SplitWriter {
     }
 
     fn push(&mut self, o: &Object) -> std::io::Result<()> {
-        let [features, offsets, object, vc, vv, oc, ov, points, c1, g1, c2, g2] = self.ids;
+        let [features, offsets, object, vc, vv, oc, ov, pc, pv, pt, points, c1, g1, c2, g2] =
+            self.ids;
         let index = self.objects as i64;
         for d in &o.demos {
             self.npz.push(features, d.features.as_flattened())?;
@@ -103,6 +110,10 @@ impl SplitWriter {
             self.npz
                 .push(oc, &[class_index(d.rules[1].target) as i64])?;
             self.npz.push(ov, &[d.rules[1].value])?;
+            self.npz
+                .push(pc, &[class_index(d.rules[2].target) as i64])?;
+            self.npz.push(pv, &[d.rules[2].value])?;
+            self.npz.push(pt, &[d.rules[2].threshold])?;
             self.longest = self.longest.max(d.features.len());
         }
         let ints = |v: &[u32]| v.iter().map(|&i| i as i32).collect::<Vec<i32>>();
@@ -124,7 +135,8 @@ impl SplitWriter {
             "features": [steps, FEATURES], "offsets": [n + 1],
             "object": [n], "velocity_class": [n],
             "velocity_value": [n], "orientation_class": [n],
-            "orientation_value": [n], "points": [o, cloud.points, 3],
+            "orientation_value": [n], "proximity_class": [n], "proximity_value": [n],
+            "proximity_threshold": [n], "points": [o, cloud.points, 3],
             "sa1_centroids": [o, l1.centroids], "sa1_groups": [o, l1.centroids, l1.samples],
             "sa2_centroids": [o, l2.centroids], "sa2_groups": [o, l2.centroids, l2.samples],
         })
@@ -240,6 +252,7 @@ pub(crate) fn write_dataset(
         "feature_mean": mean,
         "feature_std": std,
         "classes": class_names(),
+        "proximity_classes": proximity_class_names(),
         "cloud": cloud,
         "arrays": ARRAYS,
         "shapes": shapes,
