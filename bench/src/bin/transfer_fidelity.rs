@@ -1,6 +1,8 @@
-//! Transfer fidelity: rules drawn at random (as in the datasets) are demonstrated on a source
-//! workpiece, inferred by the source family's model, injected into a target workpiece's
-//! segmented path; the refined run is compared with the target run under the true rules.
+//! Transfer fidelity: rules drawn at random (as in the datasets: with a proximity rule when the
+//! source is a window) are demonstrated on a source workpiece, inferred by the source family's
+//! model, injected into a target workpiece's segmented path tagged with its distances to the
+//! target's skeleton nodes; the refined run is compared with the target run under the true
+//! rules.
 //!
 //! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS`
 //! prints, per (source, target) pair, the median and 90th percentile of speed RMSE (as a
@@ -9,7 +11,7 @@
 
 use knack_core::{ControlParams, RuleSet};
 use knack_geometry::{workpiece, Family, Segmenter};
-use knack_learning::dataset::{demonstrate, draw_rules};
+use knack_learning::dataset::{demonstrate, draw_proximity, draw_rules};
 use knack_learning::transfer::{fidelity, profile, transfer};
 use knack_learning::RuleModel;
 use knack_live::host_path;
@@ -45,9 +47,15 @@ fn main() -> anyhow::Result<()> {
         for trial in 0..trials {
             let seed = 1_000_000 + trial as u64;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-            let drawn = draw_rules(&mut rng);
-            let truth = RuleSet::new(&drawn)?;
+            let [velocity, orientation] = draw_rules(&mut rng);
             let demo_part = workpiece(source, seed);
+            let nodes = match source {
+                Family::Window => demo_part.skeleton.counts().map(|n| n > 0),
+                _ => [false; 2],
+            };
+            let mut near = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
+            let drawn = [velocity, orientation, draw_proximity(&mut near, nodes)];
+            let truth = RuleSet::new(&drawn)?;
             let demo_path = host_path(&Segmenter::default().tag(&demo_part.path()))?;
             let demo = demonstrate(&*demo_path, &truth, ControlParams::default())?;
             let new_part = workpiece(target, seed + 7);

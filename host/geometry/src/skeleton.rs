@@ -286,6 +286,17 @@ impl Skeleton {
             .collect()
     }
 
+    /// Tags every waypoint with its plan distances to the nodes ([`Self::proximity`]).
+    pub fn tag(&self, waypoints: &mut [knack_core::Waypoint]) {
+        let points: Vec<[f64; 3]> = waypoints
+            .iter()
+            .map(|w| w.position.map(f64::from).into())
+            .collect();
+        for (w, [edge, crossing]) in waypoints.iter_mut().zip(self.proximity(points)) {
+            w.proximity = knack_core::Proximity { edge, crossing };
+        }
+    }
+
     /// The plan distance from `p` to the nearest node of each kind (`None`: no such node).
     pub fn distances(&self, p: [f64; 2]) -> [Option<f64>; 2] {
         let nearest = |kind: NodeKind| {

@@ -3,7 +3,7 @@
 
 use crate::args::{positive, prepared_path, Classes, PlotArg, UnitsArg};
 use anyhow::{Context, Result};
-use knack_core::{Proximity, SegmentClass, Waypoint};
+use knack_core::{SegmentClass, Waypoint};
 use knack_formats::Mesh;
 use knack_formats::{output, path_csv, read_mesh_scaled};
 use knack_geometry::skeleton::{NodeKind, Skeleton, SKELETON_CELL};
@@ -59,7 +59,7 @@ pub fn run(args: Args) -> Result<()> {
             let mesh = read_mesh_scaled(file, metres)?;
             let skeleton = Skeleton::of_mesh(&mesh, SKELETON_CELL)
                 .with_context(|| format!("{}: no skeleton", file.display()))?;
-            tag_near(&mut tagged, &skeleton);
+            skeleton.tag(&mut tagged);
             Some((mesh, skeleton))
         }
         None => None,
@@ -99,15 +99,4 @@ pub fn run(args: Args) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// Tags every waypoint with its plan distances to `skeleton`'s nodes.
-fn tag_near(waypoints: &mut [Waypoint], skeleton: &Skeleton) {
-    let points: Vec<[f64; 3]> = waypoints
-        .iter()
-        .map(|w| w.position.map(f64::from).into())
-        .collect();
-    for (w, [edge, crossing]) in waypoints.iter_mut().zip(skeleton.proximity(points)) {
-        w.proximity = Proximity { edge, crossing };
-    }
 }

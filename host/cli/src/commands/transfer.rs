@@ -8,7 +8,7 @@ use anyhow::Result;
 use knack_core::RuleSet;
 use knack_formats::rules_json::RulesFile;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
-use knack_formats::{output, read_mesh, read_rules_json, Destination};
+use knack_formats::{output, read_mesh_scaled, read_rules_json, Destination};
 use knack_learning::transfer::{transfer, Fidelity};
 use knack_live::simulate::simulate_all;
 use std::path::PathBuf;
@@ -30,8 +30,9 @@ pub struct Args {
     /// The robot that ran the demonstration and runs the new path.
     #[command(flatten)]
     robot: RobotArg,
-    /// The new workpiece's mesh (.obj, .stl or .ply). Read and checked; today's rules depend on the
-    /// segment class alone, so it does not change the result.
+    /// The new workpiece's mesh (.obj, .stl or .ply, in the path's units): the new path is
+    /// tagged with its distances to the mesh's skeleton nodes, where an inferred proximity
+    /// rule acts [default: none; distances in the path file, if any, are used].
     #[arg(long, value_name = "NEW.obj")]
     cad: Option<PathBuf>,
     /// Refined trajectory CSV to write [default: none].
@@ -65,10 +66,16 @@ pub fn run(args: Args) -> Result<()> {
     let model = args.model.load()?;
     let params = args.robot.params("transfer")?;
     let (demo, demo_cad, _) = args.demonstration.read(&params)?;
+    let (mut tagged, mut path) = tagged_path(&args.path, args.units, "transfer")?;
     if let Some(cad) = &args.cad {
-        read_mesh(cad)?;
+        let metres = args
+            .units
+            .units
+            .map_or(1.0, |u| knack_geometry::Units::from(u).metres());
+        let mesh = read_mesh_scaled(cad, metres)?;
+        knack_learning::dataset::mesh_skeleton(&mesh).tag(&mut tagged);
+        path = knack_live::host_path(&tagged)?;
     }
-    let (_, path) = tagged_path(&args.path, args.units, "transfer")?;
     let truth = args
         .true_rules
         .as_deref()
@@ -76,6 +83,19 @@ pub fn run(args: Args) -> Result<()> {
         .transpose()?;
     let (inferred, refined) = transfer(&model, &demo, &demo_cad, &*path, params)?;
     crate::args::warn_of_unusual("transfer", &args.demonstration.demo, &inferred);
+    let near = inferred
+        .rules
+        .iter()
+        .find(|r| r.kind == knack_core::RuleKind::ProximityScale);
+    if let Some(rule) = near.filter(|r| r.target != knack_core::Target::None) {
+        if !tagged.iter().any(|w| w.proximity.is_tagged()) {
+            eprintln!(
+                "transfer: the inferred {} rule cannot act on {}: it carries no node distances (give --cad NEW.obj)",
+                rule.target.name(),
+                args.path.display()
+            );
+        }
+    }
     let fidelity = match &truth {
         Some(rules) => {
             let truth = simulate_all(&*path, rules, params, None)?;
