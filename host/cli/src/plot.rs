@@ -638,9 +638,16 @@ struct PredictionScatter<'a> {
     predictions: &'a [Prediction],
 }
 
+impl PredictionScatter<'_> {
+    /// True when the predictions include a proximity head's: a second row shows them.
+    fn proximity(&self) -> bool {
+        self.predictions.iter().any(|p| p.rule >= 2)
+    }
+}
+
 impl Figure for PredictionScatter<'_> {
     fn size(&self) -> (u32, u32) {
-        (1200, 600)
+        (1200, if self.proximity() { 1200 } else { 600 })
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String> {
@@ -652,18 +659,32 @@ impl Figure for PredictionScatter<'_> {
                 ("sans-serif", 22),
             )
             .map_err(e)?;
+        let height = root.dim_in_pixel().1;
+        let (classes, near) =
+            root.split_vertically(if self.proximity() { height / 2 } else { height });
         let orange = RGBColor(255, 127, 14);
-        for (panel, (class, name)) in root
-            .split_evenly((1, 2))
-            .iter()
-            .zip([(0usize, "straight"), (1, "corner")])
-        {
+        let panels: [(usize, &str, [usize; 2], std::ops::Range<f32>); 2] = [
+            (0, "straight", [0, 1], -0.7..3.1),
+            (1, "corner", [0, 1], -0.7..3.1),
+        ];
+        let mut areas = classes.split_evenly((1, 2));
+        let near_panels: [(usize, &str, [usize; 2], std::ops::Range<f32>); 3] = [
+            (0, "edge: proximity factor", [2, 2], 0.3..1.7),
+            (1, "crossing: proximity factor", [2, 2], 0.3..1.7),
+            (2, "either: threshold (m)", [3, 3], 0.0..0.1),
+        ];
+        let mut all: Vec<_> = panels.to_vec();
+        if self.proximity() {
+            areas.extend(near.split_evenly((1, 3)));
+            all.extend(near_panels);
+        }
+        for (panel, (class, name, rules, range)) in areas.iter().zip(all) {
             let mut chart = ChartBuilder::on(panel)
                 .caption(name, ("sans-serif", 20))
                 .margin(10)
                 .x_label_area_size(35)
                 .y_label_area_size(50)
-                .build_cartesian_2d(-0.7f32..3.1, -0.7f32..3.1)
+                .build_cartesian_2d(range.clone(), range.clone())
                 .map_err(e)?;
             chart
                 .configure_mesh()
@@ -673,24 +694,29 @@ impl Figure for PredictionScatter<'_> {
                 .map_err(e)?;
             chart
                 .draw_series(DashedLineSeries::new(
-                    vec![(-0.7, -0.7), (3.1, 3.1)],
+                    vec![(range.start, range.start), (range.end, range.end)],
                     8,
                     6,
                     RED.stroke_width(2),
                 ))
                 .map_err(e)?;
+            // The threshold panel takes both node types (class 2 there means either).
             let pick = |rule: usize| {
                 self.predictions
                     .iter()
-                    .filter(move |p| p.rule == rule && p.class == class)
+                    .filter(move |p| {
+                        p.rule == rule && (p.class == class || class == 2 && rule == 3)
+                    })
                     .map(|p| (p.truth, p.predicted))
             };
             chart
-                .draw_series(pick(0).map(|p| Circle::new(p, 3, STRAIGHT.filled())))
+                .draw_series(pick(rules[0]).map(|p| Circle::new(p, 3, STRAIGHT.filled())))
                 .map_err(e)?;
-            chart
-                .draw_series(pick(1).map(|p| TriangleMarker::new(p, 4, orange.filled())))
-                .map_err(e)?;
+            if rules[1] != rules[0] {
+                chart
+                    .draw_series(pick(rules[1]).map(|p| TriangleMarker::new(p, 4, orange.filled())))
+                    .map_err(e)?;
+            }
         }
         Ok(())
     }

@@ -9,7 +9,7 @@ use crate::metrics::{metrics, Metrics};
 /// One predicted value against the truth (the paper's Fig. 2 plots these).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Prediction {
-    /// 0 velocity, 1 orientation, 2 proximity (its factor).
+    /// 0 velocity, 1 orientation, 2 proximity (its factor), 3 the proximity threshold (m).
     pub rule: usize,
     /// The true class index.
     pub class: usize,
@@ -70,14 +70,16 @@ pub fn evaluate(
     let network = metrics(&data.classes, &data.values, &classes, &values, proximity);
     let injected = metrics(&data.classes, &data.values, &classes, &injected, proximity);
     let rules = if proximity { 3 } else { 2 };
+    // Value column v belongs to rule min(v, 2): the threshold is the proximity rule's.
+    let columns = if proximity { 4 } else { rules };
     let predictions = (0..data.len())
-        .flat_map(|i| (0..rules).map(move |k| (i, k)))
-        .filter(|&(i, k)| data.classes[i][k] != NONE)
-        .map(|(i, k)| Prediction {
-            rule: k,
-            class: data.classes[i][k],
-            truth: data.values[i][k],
-            predicted: values[i][k],
+        .flat_map(|i| (0..columns).map(move |v| (i, v)))
+        .filter(|&(i, v)| data.classes[i][v.min(2)] != NONE)
+        .map(|(i, v)| Prediction {
+            rule: v,
+            class: data.classes[i][v.min(2)],
+            truth: data.values[i][v],
+            predicted: values[i][v],
         })
         .collect();
     Ok(Evaluation {
