@@ -100,10 +100,7 @@ def main():
     p.add_argument("--data", required=True, help="the dataset the checkpoint was trained on (manifest, test split)")
     p.add_argument("--out", required=True)
     args = p.parse_args()
-    state = torch.load(args.checkpoint, weights_only=True)
-    model = RuleNet(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
-                    state["value_mean"].tolist(), state["value_std"].tolist())
-    model.load_state_dict(state)
+    model = RuleNet.from_checkpoint(args.checkpoint)
     export(model, load_manifest(args.data), load_split(args.data, "test"), args.out,
            train=load_split(args.data, "train"))
 

@@ -182,6 +182,15 @@ class RuleNet(nn.Module):
         self.register_buffer("value_mean", torch.tensor(value_mean, dtype=torch.float32))
         self.register_buffer("value_std", torch.tensor(value_std, dtype=torch.float32))
 
+    @classmethod
+    def from_checkpoint(cls, path):
+        """The network saved at `path` (a trainer's NAME.pt)."""
+        state = torch.load(path, weights_only=True)
+        model = cls(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
+                    state["value_mean"].tolist(), state["value_std"].tolist())
+        model.load_state_dict(state)
+        return model
+
     def heads(self, trajectory, cad):
         h = self.shared(torch.cat([trajectory, cad], -1))
         return self.velocity_class(h), self.orientation_class(h), self.proximity_class(h), self.value(h)

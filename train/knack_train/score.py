@@ -22,10 +22,7 @@ def main():
     p.add_argument("--threads", type=int, default=2)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
-    state = torch.load(args.checkpoint, weights_only=True)
-    model = RuleNet(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
-                    state["value_mean"].tolist(), state["value_std"].tolist())
-    model.load_state_dict(state)
+    model = RuleNet.from_checkpoint(args.checkpoint)
     split = load_split(args.data, args.split)
     classes, values, confidences = predict(model, split)
     print(json.dumps(metrics(split.classes, split.values, classes, values, confidences), indent=2))

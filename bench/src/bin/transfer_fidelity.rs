@@ -4,7 +4,8 @@
 //! target's skeleton nodes; the refined run is compared with the target run under the true
 //! rules.
 //!
-//! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS`
+//! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS` (a
+//! source family's model is `FAMILY_proximity.onnx` where that exists, else `FAMILY.onnx`)
 //! prints, per (source, target) pair, the median and 90th percentile of speed RMSE (as a
 //! fraction of nominal speed) and tilt RMSE (rad), and the share of trials within the targets
 //! (5 % of nominal, 0.02 rad); each trial outside them is described on standard error.
@@ -35,6 +36,8 @@ fn main() -> anyhow::Result<()> {
         (Family::Lshape, Family::Tshape),
         (Family::Window, Family::Ushape),
         (Family::Window, Family::Tshape),
+        // A window's crossings: where an inferred proximity rule acts.
+        (Family::Window, Family::Window),
     ];
     let nominal = ControlParams::default().nominal_speed();
     println!("| source -> target | trials | speed RMSE / nominal (median, p90) | tilt RMSE rad (median, p90) | within both targets |");
@@ -42,7 +45,12 @@ fn main() -> anyhow::Result<()> {
     // Progress on a terminal only (indicatif draws nothing when standard error is piped).
     let bar = indicatif::ProgressBar::new((pairs.len() * trials) as u64);
     for (source, target) in pairs {
-        let model = RuleModel::load(&models.join(format!("{}.onnx", source.name())))?;
+        // A family's model with the proximity head, where there is one (the window's).
+        let with_head = models.join(format!("{}_proximity.onnx", source.name()));
+        let model = match with_head.exists() {
+            true => RuleModel::load(&with_head)?,
+            false => RuleModel::load(&models.join(format!("{}.onnx", source.name())))?,
+        };
         let (mut speeds, mut tilts, mut ok) = (Vec::new(), Vec::new(), 0);
         for trial in 0..trials {
             let seed = 1_000_000 + trial as u64;

@@ -1,7 +1,10 @@
 //! `knack demo`: the whole system in one command. A demonstration on an L-shape (simulated with
 //! known rules), rules inferred from it by the bundled model, a window's path segmented, a
 //! controller process started, the rules and the path streamed to it over shared memory, the
-//! refined run compared with the truth, and the controller's record replayed offline.
+//! refined run compared with the truth, and the controller's record replayed offline. Then,
+//! offline, a proximity rule: a window demonstrated slowing near its crossings, the rules
+//! inferred by the bundled window model and injected into another window, tagged from its
+//! mesh's skeleton.
 
 use crate::plot::{self, Trace};
 use anyhow::{ensure, Context, Result};
@@ -38,6 +41,19 @@ pub const TRUE_RULES: [Rule; 2] = [
         threshold: 0.0,
     },
 ];
+/// The rules the window demonstration of the proximity step is made with: slow down within
+/// 50 mm of a crossing, push on corners.
+pub const PROXIMITY_RULES: [Rule; 3] = [
+    Rule::new(RuleKind::VelocityScale, Target::None, 1.0),
+    Rule::new(RuleKind::OrientationOffset, Target::Corner, 0.2),
+    Rule::proximity(Target::Crossing, 0.6, 0.05),
+];
+/// Workpiece seeds of the proximity step's demonstration and new part.
+const PROXIMITY_SEEDS: (u64, u64) = (5, 6);
+/// The window model with the proximity head (`models/window_proximity.onnx`), built in for
+/// the proximity step.
+const BUNDLED_WINDOW_MODEL: &[u8] = include_bytes!("../../../../models/window_proximity.onnx");
+
 /// Workpiece seeds of the demonstration and of the new part.
 const SEEDS: (u64, u64) = (3, 3);
 /// The new part's path is cut where it reaches this length, metres, so that the live run
@@ -217,8 +233,76 @@ pub fn run(args: Args) -> Result<()> {
         },
         report.digest
     );
+    proximity_step(out, params)?;
     see_the_run(out, &record_file);
     ensure!(replayed, "the offline replay differs from the live run");
+    Ok(())
+}
+
+/// A proximity rule end to end, offline: demonstrated on a window, inferred by the bundled
+/// window model, injected into another window whose path is tagged from its mesh's skeleton,
+/// and compared with that window run under the true rules.
+fn proximity_step(out: &Path, params: knack_core::ControlParams) -> Result<()> {
+    let model = RuleModel::from_bytes(
+        BUNDLED_WINDOW_MODEL,
+        Path::new("<bundled window_proximity.onnx>"),
+    )?;
+    let truth = RuleSet::new(&PROXIMITY_RULES)?;
+    let segmenter = Segmenter::default();
+    let demo_part = workpiece(Family::Window, PROXIMITY_SEEDS.0);
+    let demo_path = host_path(&segmenter.tag(&demo_part.path()))?;
+    let demo = simulate_all(&*demo_path, &truth, params, None)?;
+    let inferred = model.infer_demonstration(
+        &samples(&demo, params.rate_hz),
+        &demo_part.mesh,
+        Pace::of(&params),
+    )?;
+    let part = workpiece(Family::Window, PROXIMITY_SEEDS.1);
+    let mut waypoints: Vec<Waypoint> = segmenter.tag(&part.path());
+    knack_learning::dataset::mesh_skeleton(&part.mesh).tag(&mut waypoints);
+    let path = host_path(&waypoints)?;
+    let refined = simulate_all(&*path, &RuleSet::new(&inferred.rules)?, params, None)?;
+    let ground = simulate_all(&*path, &truth, params, None)?;
+    let fidelity = Fidelity::of(&refined, &ground, params.nominal_speed());
+    plot::speed_and_tilt(
+        &out.join("proximity.png"),
+        "window: crossing rule transferred (black), truth (blue)",
+        &[
+            ("transferred", &Trace::of(&refined)),
+            ("truth", &Trace::of(&ground)),
+        ],
+    )?;
+    println!("
+proximity: a window demonstrated slowing near its crossings, inferred by the window model, injected into another window");
+    if !model.infers_proximity() {
+        println!("  (this window model has no proximity head: it infers the two class rules only)");
+    }
+    for (k, t) in PROXIMITY_RULES.iter().enumerate() {
+        let reach = |r: &Rule| {
+            if r.kind == RuleKind::ProximityScale && r.target != Target::None {
+                format!(" within {:.0} mm", r.threshold * 1e3)
+            } else {
+                String::new()
+            }
+        };
+        let got = inferred.rules.get(k);
+        println!(
+            "  {:<20} {:<8} {:>6.3}{:<15}  {:<8} {:>6.3}{}  ({:.3})",
+            t.kind.name(),
+            t.target.name(),
+            t.value,
+            reach(t),
+            got.map_or("-", |r| r.target.name()),
+            got.map_or(f32::NAN, |r| r.value),
+            got.map(reach).unwrap_or_default(),
+            inferred.confidence.get(k).copied().unwrap_or(0.0)
+        );
+    }
+    println!(
+        "  transfer fidelity on the other window: speed RMSE {:.2} % of nominal, tilt RMSE {:.4} rad (plot: proximity.png)",
+        100.0 * fidelity.speed_rmse_of_nominal,
+        fidelity.tilt_rmse
+    );
     Ok(())
 }
 
@@ -226,7 +310,7 @@ pub fn run(args: Args) -> Result<()> {
 fn see_the_run(out: &Path, log: &Path) {
     let log = log.display();
     println!("\nfiles in {}:", out.display());
-    println!("  plots: transfer.png (speed and tilt along the window: live, truth, nominal), demonstration.png");
+    println!("  plots: transfer.png (speed and tilt along the window: live, truth, nominal), demonstration.png, proximity.png (the crossing rule transferred)");
     println!("  run log: {log} (MCAP, ROS 2 messages: /tool/pose every tick, /path, /trajectory, speed, tilt, segment, rules)");
     println!("    Foxglove: open it as a local file; a 3D panel shows /path and /trajectory, a plot panel /tool/speed");
     println!("    Rerun 0.24 or later: rerun {log}");
