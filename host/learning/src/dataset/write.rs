@@ -167,7 +167,19 @@ impl SplitWriter {
             }
         }
         var[CORNER_FLAG] = 1.0;
-        Ok((mean, var.map(|v| v.sqrt().max(1e-9))))
+        Ok((mean, var.map(spread)))
+    }
+}
+
+/// The standard deviation a column is divided by, from its variance: 1 for a column that is
+/// (nearly) constant, such as `crossing_near` on parts without crossings, where dividing by a
+/// tiny deviation folds huge weights into the first conv and the graph's runtimes round apart.
+fn spread(variance: f64) -> f64 {
+    let std = variance.sqrt();
+    if std < 1e-6 {
+        1.0
+    } else {
+        std
     }
 }
 
