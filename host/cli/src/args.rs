@@ -5,6 +5,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use knack_core::Waypoint;
 use knack_formats::{output, read_path_csv, Destination, FileError, PlannedWaypoint};
+use knack_geometry::skeleton::Skeleton;
 use knack_geometry::{Preparation, PrepareError, Segmenter, Units};
 use knack_learning::RuleModel;
 use knack_live::{host_path, HostPath, PATH_CAPACITY};
@@ -273,6 +274,12 @@ impl UnitsArg {
     fn declared(self) -> Option<Units> {
         self.units.map(Units::from)
     }
+
+    /// A part's mesh, in the path's units, in metres.
+    pub fn read_mesh(self, file: &Path) -> Result<knack_formats::Mesh> {
+        let metres = self.declared().map_or(1.0, Units::metres);
+        Ok(knack_formats::read_mesh_scaled(file, metres)?)
+    }
 }
 
 /// What becomes of the classes a path file gives.
@@ -336,15 +343,20 @@ fn line_of(file: &Path, index: usize) -> u64 {
     })
 }
 
-/// A path file prepared ([`prepared_path`]), segmented where it has no `segment` column, and
-/// built into a controller path.
+/// A path file prepared ([`prepared_path`]), segmented where it has no `segment` column,
+/// tagged with its distances to `near`'s nodes when a skeleton is given, and built into a
+/// controller path.
 pub fn tagged_path(
     file: &Path,
     units: UnitsArg,
     command: &str,
+    near: Option<&Skeleton>,
 ) -> Result<(Vec<Waypoint>, Box<HostPath>)> {
     let planned = prepared_path(file, units, command, Classes::Keep)?;
-    let tagged = Segmenter::default().tag_missing(&planned);
+    let mut tagged = Segmenter::default().tag_missing(&planned);
+    if let Some(skeleton) = near {
+        skeleton.tag(&mut tagged);
+    }
     // Preparation refuses what the core refuses: this is a bug if it fails.
     let path = host_path(&tagged)
         .map_err(|e| FileError::unusable(file, format!("prepared path refused: {e}")))?;

@@ -452,6 +452,16 @@ fn a_paintnet_object_folder_imports_as_a_part_in_metres_and_segmented() {
     assert!(!again.exists(), "nothing written");
 }
 
+/// Runs `knack` with `args`, which must succeed (its standard error is shown if not).
+fn knack_ok(args: &[&str]) {
+    let run = knack(args);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+}
+
 /// Columns of a CSV file by name, every row parsed as numbers; a segment class as its code (0
 /// straight, 1 corner, 2 none).
 fn columns(file: &Path) -> std::collections::HashMap<String, Vec<f64>> {
@@ -485,7 +495,7 @@ fn columns(file: &Path) -> std::collections::HashMap<String, Vec<f64>> {
 fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
     let dir = tempfile::tempdir().unwrap();
     let part = dir.path().join("part");
-    let run = knack(&[
+    knack_ok(&[
         "workpiece",
         "--family",
         "window",
@@ -494,11 +504,6 @@ fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
         "--out",
         part.to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
     let path = part.join("path.csv");
     let header = std::fs::read_to_string(&path).unwrap();
     assert!(
@@ -514,7 +519,7 @@ fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
     let simulate = |rules: &str, name: &str| {
         let rules = write(dir.path(), &format!("{name}.json"), rules);
         let out = dir.path().join(format!("{name}.csv"));
-        let run = knack(&[
+        knack_ok(&[
             "simulate",
             "--path",
             path.to_str().unwrap(),
@@ -523,11 +528,6 @@ fn a_windows_crossings_slow_the_tool_under_a_proximity_rule() {
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
         columns(&out)
     };
     let base = simulate(r#"{"rules":[]}"#, "none");
@@ -587,7 +587,7 @@ fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
             seeds.write(&[k]);
             let seed = (seeds.finish() % 100_000).to_string();
             let part = dir.path().join(format!("{family}-{seed}"));
-            let out = knack(&[
+            knack_ok(&[
                 "workpiece",
                 "--family",
                 family,
@@ -596,14 +596,9 @@ fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
                 "--out",
                 part.to_str().unwrap(),
             ]);
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
             let tagged = part.join("tagged.csv");
             let plot = part.join("segments.png");
-            let out = knack(&[
+            knack_ok(&[
                 "segment",
                 "--path",
                 part.join("path.csv").to_str().unwrap(),
@@ -614,11 +609,6 @@ fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
                 "--plot",
                 plot.to_str().unwrap(),
             ]);
-            assert!(
-                out.status.success(),
-                "{}",
-                String::from_utf8_lossy(&out.stderr)
-            );
             assert!(std::fs::metadata(&plot).unwrap().len() > 10_000);
             let (plan, mesh) = (columns(&part.join("path.csv")), columns(&tagged));
             for name in ["edge_distance", "crossing_distance"] {

@@ -1025,20 +1025,25 @@ mod tests {
                     let r = q * nalgebra::Vector3::from(p);
                     [r.x + shift[0], r.y + shift[1], r.z + shift[2]]
                 };
-                let mut mesh = part.mesh.clone();
-                for v in &mut mesh.vertices {
-                    *v = pose(*v);
-                }
-                let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
-                agree(
-                    &part.skeleton,
-                    &skeleton,
-                    pose,
-                    [0.005; 2],
-                    &format!("{family:?} seed {} at {q:?} + {shift:?}", 300 + seed),
-                );
+                let what = format!("{family:?} seed {} at {q:?} + {shift:?}", 300 + seed);
+                agrees_moved(&part, pose, &what);
             }
         }
+    }
+
+    /// The skeleton of `part`'s mesh moved by `pose` agrees with its plan's moved alike, each
+    /// node within 5 mm.
+    fn agrees_moved(
+        part: &crate::workpiece::Workpiece,
+        pose: impl Fn([f64; 3]) -> [f64; 3],
+        what: &str,
+    ) {
+        let mut mesh = part.mesh.clone();
+        for v in &mut mesh.vertices {
+            *v = pose(*v);
+        }
+        let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
+        agree(&part.skeleton, &skeleton, pose, [0.005; 2], what);
     }
 
     /// Invariant: a window as an imported file might hold it, standing upright (depth along
@@ -1047,18 +1052,7 @@ mod tests {
     fn an_upright_window_has_the_same_skeleton() {
         for seed in 0..8u64 {
             let part = workpiece(Family::Window, 100 + seed);
-            let mut mesh = part.mesh.clone();
-            for v in &mut mesh.vertices {
-                *v = [v[0], v[2], v[1]];
-            }
-            let skeleton = Skeleton::of_mesh(&mesh, 0.002).unwrap();
-            agree(
-                &part.skeleton,
-                &skeleton,
-                |p| [p[0], p[2], p[1]],
-                [0.005; 2],
-                &format!("seed {seed}"),
-            );
+            agrees_moved(&part, |p| [p[0], p[2], p[1]], &format!("seed {seed}"));
         }
     }
 

@@ -55,7 +55,7 @@ pub fn run(args: Args) -> Result<()> {
         "host: inferred {}",
         rules_to_json(&inferred.rules, Some(&inferred.confidence)).replace('\n', "")
     );
-    let (waypoints, _) = crate::args::tagged_path(&args.path, args.units, "host")?;
+    let (waypoints, _) = crate::args::tagged_path(&args.path, args.units, "host", None)?;
     let update = match (args.update_after, &args.rules) {
         (Some(after), Some(file)) => Some((Duration::from_secs_f64(after), read_rules_json(file)?)),
         _ => None,

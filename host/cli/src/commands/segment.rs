@@ -5,7 +5,7 @@ use crate::args::{positive, prepared_path, Classes, PlotArg, UnitsArg};
 use anyhow::{Context, Result};
 use knack_core::{SegmentClass, Waypoint};
 use knack_formats::Mesh;
-use knack_formats::{output, path_csv, read_mesh_scaled};
+use knack_formats::{output, path_csv};
 use knack_geometry::skeleton::{NodeKind, Skeleton, SKELETON_CELL};
 use knack_geometry::Segmenter;
 use std::path::PathBuf;
@@ -52,11 +52,7 @@ pub fn run(args: Args) -> Result<()> {
     let mut tagged = segmenter.tag(&planned);
     let part = match &args.cad {
         Some(file) => {
-            let metres = args
-                .units
-                .units
-                .map_or(1.0, |u| knack_geometry::Units::from(u).metres());
-            let mesh = read_mesh_scaled(file, metres)?;
+            let mesh = args.units.read_mesh(file)?;
             let skeleton = Skeleton::of_mesh(&mesh, SKELETON_CELL)
                 .with_context(|| format!("{}: no skeleton", file.display()))?;
             skeleton.tag(&mut tagged);

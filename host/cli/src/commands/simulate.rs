@@ -52,7 +52,7 @@ pub fn run(args: Args) -> Result<()> {
         (None, Some(_)) => None,
         (None, None) => Some(Destination::Stdout),
     };
-    let (_, path) = tagged_path(&args.path, args.units, "simulate")?;
+    let (_, path) = tagged_path(&args.path, args.units, "simulate", None)?;
     let rules = match &args.rules {
         Some(file) => read_rules_json(file)?,
         None => RuleSet::empty(),

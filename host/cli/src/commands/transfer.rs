@@ -8,7 +8,7 @@ use anyhow::Result;
 use knack_core::RuleSet;
 use knack_formats::rules_json::RulesFile;
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
-use knack_formats::{output, read_mesh_scaled, read_rules_json, Destination};
+use knack_formats::{output, read_rules_json, Destination};
 use knack_learning::transfer::{transfer, Fidelity};
 use knack_live::simulate::simulate_all;
 use std::path::PathBuf;
@@ -66,16 +66,13 @@ pub fn run(args: Args) -> Result<()> {
     let model = args.model.load()?;
     let params = args.robot.params("transfer")?;
     let (demo, demo_cad, _) = args.demonstration.read(&params)?;
-    let (mut tagged, mut path) = tagged_path(&args.path, args.units, "transfer")?;
-    if let Some(cad) = &args.cad {
-        let metres = args
-            .units
-            .units
-            .map_or(1.0, |u| knack_geometry::Units::from(u).metres());
-        let mesh = read_mesh_scaled(cad, metres)?;
-        knack_learning::dataset::mesh_skeleton(&mesh).tag(&mut tagged);
-        path = knack_live::host_path(&tagged)?;
-    }
+    let near = match &args.cad {
+        Some(cad) => Some(knack_learning::dataset::mesh_skeleton(
+            &args.units.read_mesh(cad)?,
+        )),
+        None => None,
+    };
+    let (tagged, path) = tagged_path(&args.path, args.units, "transfer", near.as_ref())?;
     let truth = args
         .true_rules
         .as_deref()

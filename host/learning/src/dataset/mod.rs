@@ -22,7 +22,7 @@ use crate::recording::{Recorder, Recording};
 use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Mesh;
 use knack_formats::Sample;
-use knack_geometry::skeleton::{NodeKind, Skeleton, SKELETON_CELL};
+use knack_geometry::skeleton::{Skeleton, SKELETON_CELL};
 use knack_geometry::{workpiece, Cloud, CloudSpec, Family, Segmenter};
 use knack_live::simulate::{simulate, SimulateError};
 use knack_live::HostPath;
@@ -234,11 +234,6 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
 /// (every node far) where the mesh has none.
 pub fn mesh_skeleton(mesh: &Mesh) -> Skeleton {
     Skeleton::of_mesh(mesh, SKELETON_CELL).unwrap_or_default()
-}
-
-/// Which node types (`[edge, crossing]`) `skeleton` has.
-pub fn node_types(skeleton: &Skeleton) -> [bool; 2] {
-    [NodeKind::Edge, NodeKind::Crossing].map(|k| skeleton.nodes.iter().any(|n| n.kind() == k))
 }
 
 /// `count` demonstrations on `path` of object `index` of the dataset seeded `seed`, by `robot`
