@@ -47,10 +47,11 @@ fn main() -> anyhow::Result<()> {
     for (source, target) in pairs {
         // A family's model with the proximity head, where there is one (the window's).
         let with_head = models.join(format!("{}_proximity.onnx", source.name()));
-        let model = match with_head.exists() {
-            true => RuleModel::load(&with_head)?,
-            false => RuleModel::load(&models.join(format!("{}.onnx", source.name())))?,
-        };
+        let model = RuleModel::load(&if with_head.exists() {
+            with_head
+        } else {
+            models.join(format!("{}.onnx", source.name()))
+        })?;
         let (mut speeds, mut tilts, mut ok) = (Vec::new(), Vec::new(), 0);
         for trial in 0..trials {
             let seed = 1_000_000 + trial as u64;

@@ -462,6 +462,12 @@ fn knack_ok(args: &[&str]) {
     );
 }
 
+/// `knack infer` of the demonstration `traj` on the part `cad` by the shipped L-shape model.
+fn infer_lshape(traj: &str, cad: &str) -> Output {
+    let model = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/lshape.onnx");
+    knack(&["infer", "--model", model, "--traj", traj, "--cad", cad])
+}
+
 /// Columns of a CSV file by name, every row parsed as numbers; a segment class as its code (0
 /// straight, 1 corner, 2 none).
 fn columns(file: &Path) -> std::collections::HashMap<String, Vec<f64>> {
@@ -633,5 +639,110 @@ fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
     assert!(
         said.contains("tiny.obj: no skeleton") && said.contains("too small"),
         "{said}"
+    );
+}
+
+#[test]
+fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
+    // Invariant: `knack infer` on a demonstration recorded at 20 Hz with Gaussian position
+    // noise of σ drawn from 0.3 to 2 mm says on stderr that it took out noise of about σ
+    // (within 25 %) and still prints its rules; the same demonstration recorded cleanly at
+    // 20 Hz gets no such line.
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    knack_ok(&[
+        "workpiece",
+        "--family",
+        "lshape",
+        "--seed",
+        "3",
+        "--out",
+        &p("l"),
+    ]);
+    let rules = write(d, "rules.json", RULES);
+    knack_ok(&[
+        "simulate",
+        "--path",
+        &p("l/path.csv"),
+        "--rules",
+        &rules,
+        "--every",
+        "50",
+        "--out",
+        &p("demo.csv"),
+    ]);
+    let text = std::fs::read_to_string(p("demo.csv")).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let sigma: f64 = rng.random_range(3e-4..2e-3);
+    let noisy: String = text
+        .lines()
+        .enumerate()
+        .map(|(i, line)| {
+            if i == 0 {
+                return format!("{line}\n");
+            }
+            let mut cells: Vec<String> = line.split(',').map(String::from).collect();
+            for cell in &mut cells[1..4] {
+                let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
+                let n = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+                *cell = format!("{}", cell.parse::<f64>().unwrap() + sigma * n);
+            }
+            format!("{}\n", cells.join(","))
+        })
+        .collect();
+    let noisy_file = write(d, "noisy.csv", &noisy);
+    let infer = |traj: &str| {
+        let run = infer_lshape(traj, &p("l/part.obj"));
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        assert!(String::from_utf8_lossy(&run.stdout).contains("velocity_scale"));
+        String::from_utf8_lossy(&run.stderr).into_owned()
+    };
+    let clean = infer(&p("demo.csv"));
+    assert!(!clean.contains("noise"), "{clean}");
+    let told = infer(&noisy_file);
+    let mm: f64 = told
+        .split("position noise of about ")
+        .nth(1)
+        .and_then(|rest| rest.split(' ').next())
+        .and_then(|x| x.parse().ok())
+        .unwrap_or_else(|| panic!("no noise line: {told}"));
+    assert!((mm / (sigma * 1e3) - 1.0).abs() < 0.25, "σ {sigma}: {told}");
+}
+
+#[test]
+fn a_demonstration_that_jumps_kilometres_is_refused_by_name_not_resampled() {
+    // Invariant: a demonstration whose samples travel more than knack prepares (1,000 m: here
+    // jumps of 0.9, 1.8 and 1.8 km, each coordinate within the readers' ±1,000 m) is refused with
+    // its length, instead of being resampled into a million 4 mm samples.
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    knack_ok(&[
+        "workpiece",
+        "--family",
+        "lshape",
+        "--seed",
+        "3",
+        "--out",
+        &p("l"),
+    ]);
+    let rows: String = [0.0, 900.0, -900.0, 900.0]
+        .iter()
+        .enumerate()
+        .map(|(i, x)| format!("{i},{x},0,0.1,0,0,1,0\n"))
+        .collect();
+    let traj = write(d, "far.csv", &format!("t,x,y,z,qw,qx,qy,qz\n{rows}"));
+    let run = infer_lshape(&traj, &p("l/part.obj"));
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{err}");
+    assert!(
+        err.contains("travel 4500 m") && err.contains("1000 m"),
+        "{err}"
     );
 }

@@ -176,6 +176,26 @@ pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
     r.finish()
 }
 
+/// The most path a demonstration may travel to be prepared ([`prepare`]), metres: 250,000
+/// samples of [`SAMPLE_SPACING`], ten times a long car-body demonstration. A recording whose
+/// samples jump by kilometres would otherwise make millions of samples.
+pub const MAX_TRAVEL: f64 = 1000.0;
+
+/// The length of the recorded path: the sum of the straight-line distances between
+/// consecutive samples, metres.
+pub fn travel(recorded: &[Sample]) -> f64 {
+    recorded.windows(2).map(|w| distance(&w[0], &w[1])).sum()
+}
+
+/// A recorded demonstration made ready for [`features`] by a robot of `pace`: its measurement
+/// noise taken out ([`denoise`](crate::denoise::denoise); a clean recording is kept as it is),
+/// then resampled, with the noise found. Dataset generation and inference both come through
+/// here.
+pub fn prepare(recorded: Vec<Sample>, pace: Pace) -> (Vec<Sample>, crate::denoise::Noise) {
+    let (denoised, noise) = crate::denoise::denoise(recorded, pace);
+    (resample(denoised), noise)
+}
+
 /// The features of a resampled trajectory at `pace` on a workpiece whose skeleton (from its
 /// mesh, [`Skeleton::of_mesh`]) is `skeleton`: one row per consecutive pair.
 pub fn features(samples: &[Sample], pace: Pace, skeleton: &Skeleton) -> Vec<[f32; FEATURES]> {

@@ -18,8 +18,8 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, pace_warning, resample, straight_pace, straight_steady_state, Pace, FEATURES,
-    FEATURE_NAMES, SAMPLE_SPACING,
+    features, pace_warning, prepare, straight_pace, straight_steady_state, travel, Pace, FEATURES,
+    FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
 };
 use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
 use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
@@ -68,6 +68,8 @@ pub enum ModelError {
     Run(String),
     #[error("the demonstration has {0} feature rows; at least 2 are needed")]
     TooShort(usize),
+    #[error("the demonstration's samples travel {metres:.0} m in all, more than the {limit:.0} m knack prepares (are its positions in millimetres? declare them: --units mm)")]
+    TooLong { metres: f64, limit: f64 },
 }
 
 type Plan = std::sync::Arc<TypedRunnableModel>;
@@ -121,8 +123,9 @@ pub struct Inference {
     /// replaces them: velocity factor, tilt, proximity factor and proximity threshold (1 and
     /// 0 from a model without the proximity head).
     pub raw_values: [f32; 4],
-    /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: its
-    /// pace far from its robot's ([`pace_warning`]), or its length or pace outside what the
+    /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: noise
+    /// it took out ([`Noise::described`](crate::denoise::Noise::described)), its pace far
+    /// from its robot's ([`pace_warning`]), or its length or pace outside what the
     /// model was trained on ([`Seen`]). The rules are inferred all the same.
     pub warnings: Vec<String>,
 }
@@ -355,8 +358,17 @@ impl RuleModel {
     ) -> Result<Inference, ModelError> {
         let cloud = self.cloud.cloud(cad, CLOUD_SEED);
         let skeleton = crate::dataset::mesh_skeleton(cad);
-        let features = features(&resample(demo.iter().copied()), pace, &skeleton);
-        let mut warnings: Vec<String> = pace_warning(&features, pace).into_iter().collect();
+        let metres = travel(demo);
+        if metres.is_nan() || metres > MAX_TRAVEL {
+            return Err(ModelError::TooLong {
+                metres,
+                limit: MAX_TRAVEL,
+            });
+        }
+        let (samples, noise) = prepare(demo.to_vec(), pace);
+        let features = features(&samples, pace, &skeleton);
+        let mut warnings: Vec<String> = noise.described().into_iter().collect();
+        warnings.extend(pace_warning(&features, pace));
         if let Some(seen) = &self.seen {
             warnings.extend(seen.unusual(&features));
         }

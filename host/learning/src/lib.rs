@@ -9,6 +9,7 @@
 
 pub mod corners;
 pub mod dataset;
+pub mod denoise;
 pub mod eval;
 pub mod features;
 pub mod infer;

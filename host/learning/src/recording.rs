@@ -35,6 +35,12 @@ pub struct Recording {
     /// Standard deviation of the time-stamp jitter, seconds: the device stamps sample k at
     /// k / rate while it was taken that much off (clipped to a third of the period).
     pub time_jitter: f64,
+    /// Each demonstration draws its own recording ([`Recording::draw`]): half are
+    /// recorded exactly, the others at a rate log-uniform between `rate_hz` and the robot's
+    /// and with each amount uniform between 0 and the one above (training on recordings of
+    /// every quality).
+    #[serde(default)]
+    pub varied: bool,
 }
 
 /// Which recording setting is unusable.
@@ -74,12 +80,49 @@ impl Recording {
         *self == Self::default()
     }
 
-    /// A recorder of a controller at `robot_hz`, its noise drawn from `seed`.
+    /// One demonstration's recording drawn from this varied one: exact with p = 1/2, else a
+    /// rate log-uniform between `rate_hz` and `robot_hz` (every tick where `rate_hz` is none)
+    /// and each amount uniform between 0 and this one's.
+    pub fn draw(&self, robot_hz: u32, rng: &mut ChaCha8Rng) -> Recording {
+        if rng.random::<f64>() < 0.5 {
+            return Recording::default();
+        }
+        let mut amount = |x: f64| x * rng.random::<f64>();
+        let (position_noise, orientation_noise, tremor, time_jitter) = (
+            amount(self.position_noise),
+            amount(self.orientation_noise),
+            amount(self.tremor),
+            amount(self.time_jitter),
+        );
+        let rate_hz = self.rate_hz.map(|low| {
+            let (a, b) = (low.ln(), f64::from(robot_hz).ln());
+            (a + (b - a) * rng.random::<f64>())
+                .exp()
+                .min(f64::from(robot_hz))
+        });
+        Recording {
+            rate_hz,
+            position_noise,
+            orientation_noise,
+            tremor,
+            time_jitter,
+            varied: false,
+        }
+    }
+
+    /// A recorder of a controller at `robot_hz`, its noise (and, where the recording is
+    /// [`varied`](Self::varied), the recording itself) drawn from `seed`.
     pub fn recorder(&self, robot_hz: u32, seed: u64) -> Recorder {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let recording = if self.varied {
+            self.draw(robot_hz, &mut rng)
+        } else {
+            *self
+        };
         let phases = [(); 3].map(|_| [(); 3].map(|_| rng.random::<f64>() * std::f64::consts::TAU));
         let mut recorder = Recorder {
-            recording: *self,
+            exact: recording.is_exact(),
+            recording,
             robot_hz: f64::from(robot_hz),
             rng,
             phases,
@@ -94,6 +137,8 @@ impl Recording {
 /// Picks and degrades the samples of one demonstration as they are simulated.
 pub struct Recorder {
     recording: Recording,
+    /// The recording keeps every tick as it is (nothing to draw or add).
+    exact: bool,
     robot_hz: f64,
     rng: ChaCha8Rng,
     /// Tremor phases, per axis and component.
@@ -107,6 +152,9 @@ impl Recorder {
     /// The recorded sample for the controller sample `s` at tick time `s.t`, if the device
     /// takes one then.
     pub fn record(&mut self, s: Sample) -> Option<Sample> {
+        if self.exact {
+            return Some(s);
+        }
         let stamp = match self.recording.rate_hz {
             None => s.t,
             Some(rate) => {
@@ -140,6 +188,9 @@ impl Recorder {
     fn position_error(&mut self, t: f64) -> Vec3 {
         let r = self.recording;
         let noise = Vector3::from_fn(|_, _| r.position_noise * gaussian(&mut self.rng));
+        if r.tremor == 0.0 {
+            return noise.cast::<f32>();
+        }
         let tremor = Vector3::from_fn(|axis, _| r.tremor * self.wobble(axis, t));
         (noise + tremor).cast::<f32>()
     }
@@ -238,6 +289,38 @@ mod tests {
         let y: Vec<f64> = a.iter().map(|s| f64::from(s.position.y)).collect();
         let sd = (y.iter().map(|v| v * v).sum::<f64>() / y.len() as f64).sqrt();
         assert!((sd - 0.001).abs() < 5e-5, "sd {sd}");
+    }
+
+    /// Invariant: a varied recording draws, per seed, recordings within its bounds, half
+    /// of them (±5 % of 2,000) exact, the same for the same seed.
+    #[test]
+    fn a_varied_recording_draws_within_its_bounds() {
+        let varied = Recording {
+            rate_hz: Some(10.0),
+            position_noise: 0.002,
+            orientation_noise: 0.01,
+            tremor: 0.001,
+            time_jitter: 0.002,
+            varied: true,
+        };
+        let draws: Vec<Recording> = (0..2000)
+            .map(|seed| varied.draw(1000, &mut ChaCha8Rng::seed_from_u64(seed)))
+            .collect();
+        let exact = draws.iter().filter(|r| r.is_exact()).count();
+        assert!((900..=1100).contains(&exact), "{exact} exact");
+        for r in draws.iter().filter(|r| !r.is_exact()) {
+            assert!(r.validate(1000).is_ok() && !r.varied, "{r:?}");
+            assert!((10.0..=1000.0).contains(&r.rate_hz.unwrap()), "{r:?}");
+            assert!(r.position_noise <= 0.002 && r.tremor <= 0.001, "{r:?}");
+            assert!(
+                r.orientation_noise <= 0.01 && r.time_jitter <= 0.002,
+                "{r:?}"
+            );
+        }
+        assert_eq!(
+            draws[7],
+            varied.draw(1000, &mut ChaCha8Rng::seed_from_u64(7))
+        );
     }
 
     #[test]

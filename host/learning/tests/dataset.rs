@@ -86,32 +86,9 @@ fn a_recording_degrades_the_features_and_keeps_the_labels() {
         orientation_noise: 0.01,
         tremor: 0.001,
         time_jitter: 0.002,
+        varied: false,
     };
-    let (exact, one, two) = (
-        tempfile::tempdir().unwrap(),
-        tempfile::tempdir().unwrap(),
-        tempfile::tempdir().unwrap(),
-    );
-    run(Family::Ushape, 2, exact.path());
-    run_recorded(Family::Ushape, 1, one.path(), device);
-    run_recorded(Family::Ushape, 2, two.path(), device);
-    let read = |dir: &std::path::Path, name: &str| std::fs::read(dir.join(name)).unwrap();
-    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
-        assert!(
-            read(one.path(), name) == read(two.path(), name),
-            "{name} differs"
-        );
-    }
-    let array = |dir: &std::path::Path, name: &str| -> Array1<i64> {
-        let mut npz = NpzReader::new(std::fs::File::open(dir.join("train.npz")).unwrap()).unwrap();
-        npz.by_name(name).unwrap()
-    };
-    for name in ["velocity_class", "orientation_class", "object"] {
-        assert_eq!(array(exact.path(), name), array(one.path(), name), "{name}");
-    }
-    assert!(read(exact.path(), "train.npz") != read(one.path(), "train.npz"));
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&read(one.path(), "manifest.json")).unwrap();
+    let manifest = degrades_alike_for_one_and_two_threads(Family::Ushape, device);
     assert_eq!(manifest["recording"]["rate_hz"], 20.0, "{manifest}");
 }
 
@@ -159,4 +136,50 @@ fn a_set_is_replaced_whole_and_leftovers_of_dead_runs_are_swept() {
             "val.npz"
         ]
     );
+}
+
+/// Invariant: a varied recording (each demonstration drawing its own) is the same bytes for
+/// one and two threads, keeps the exact set's labels, changes its features, and is in the
+/// manifest as varied.
+#[test]
+fn a_varied_recording_is_deterministic_and_keeps_the_labels() {
+    let device = Recording {
+        rate_hz: Some(10.0),
+        position_noise: 0.002,
+        orientation_noise: 0.01,
+        tremor: 0.002,
+        time_jitter: 0.002,
+        varied: true,
+    };
+    let manifest = degrades_alike_for_one_and_two_threads(Family::Lshape, device);
+    assert_eq!(manifest["recording"]["varied"], true, "{manifest}");
+}
+
+/// `family`'s set recorded by `device` on one and on two threads: the same bytes, the exact
+/// set's labels, other features than the exact set's. Its manifest.
+fn degrades_alike_for_one_and_two_threads(family: Family, device: Recording) -> serde_json::Value {
+    let (exact, one, two) = (
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+        tempfile::tempdir().unwrap(),
+    );
+    run(family, 2, exact.path());
+    run_recorded(family, 1, one.path(), device);
+    run_recorded(family, 2, two.path(), device);
+    let read = |dir: &std::path::Path, name: &str| std::fs::read(dir.join(name)).unwrap();
+    for name in ["train.npz", "val.npz", "test.npz", "manifest.json"] {
+        assert!(
+            read(one.path(), name) == read(two.path(), name),
+            "{name} differs"
+        );
+    }
+    let array = |dir: &std::path::Path, name: &str| -> Array1<i64> {
+        let mut npz = NpzReader::new(std::fs::File::open(dir.join("train.npz")).unwrap()).unwrap();
+        npz.by_name(name).unwrap()
+    };
+    for name in ["velocity_class", "orientation_class", "object"] {
+        assert_eq!(array(exact.path(), name), array(one.path(), name), "{name}");
+    }
+    assert!(read(exact.path(), "train.npz") != read(one.path(), "train.npz"));
+    serde_json::from_slice(&read(one.path(), "manifest.json")).unwrap()
 }

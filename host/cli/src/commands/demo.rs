@@ -2,7 +2,8 @@
 //! known rules), rules inferred from it by the bundled model, a window's path segmented, a
 //! controller process started, the rules and the path streamed to it over shared memory, the
 //! refined run compared with the truth, and the controller's record replayed offline. Then,
-//! offline, a proximity rule: a window demonstrated slowing near its crossings, the rules
+//! offline, the same demonstration as a teaching device records it (20 Hz, 1 mm of noise),
+//! inferred by the general model trained on such recordings, and a proximity rule: a window demonstrated slowing near its crossings, the rules
 //! inferred by the bundled window model and injected into another window, tagged from its
 //! mesh's skeleton.
 
@@ -14,6 +15,7 @@ use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{output, path_csv, rules_to_json, write_obj};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::features::Pace;
+use knack_learning::recording::Recording;
 use knack_learning::transfer::{samples, Fidelity};
 use knack_learning::RuleModel;
 use knack_live::controller::Report;
@@ -53,6 +55,20 @@ const PROXIMITY_SEEDS: (u64, u64) = (5, 6);
 /// The window model with the proximity head (`models/window_proximity.onnx`), built in for
 /// the proximity step.
 const BUNDLED_WINDOW_MODEL: &[u8] = include_bytes!("../../../../models/window_proximity.onnx");
+
+/// The general model trained on recordings of every quality (`models/general_recorded.onnx`),
+/// built in for the recorded step.
+const BUNDLED_RECORDED_MODEL: &[u8] = include_bytes!("../../../../models/general_recorded.onnx");
+/// How the recorded step's teaching device records the L-shape demonstration: 20 samples a
+/// second with 1 mm of position noise.
+const DEVICE: Recording = Recording {
+    rate_hz: Some(20.0),
+    position_noise: 0.001,
+    orientation_noise: 0.0,
+    tremor: 0.0,
+    time_jitter: 0.0,
+    varied: false,
+};
 
 /// Workpiece seeds of the demonstration and of the new part.
 const SEEDS: (u64, u64) = (3, 3);
@@ -195,17 +211,7 @@ pub fn run(args: Args) -> Result<()> {
     )?;
 
     println!("\nrules        true                     inferred (confidence)");
-    for (k, (t, i)) in TRUE_RULES.iter().zip(&inferred.rules).enumerate() {
-        println!(
-            "  {:<20} {:<8} {:>6.3}   {:<8} {:>6.3}  ({:.3})",
-            t.kind.name(),
-            t.target.name(),
-            t.value,
-            i.target.name(),
-            i.value,
-            inferred.confidence.get(k).copied().unwrap_or(0.0)
-        );
-    }
+    print_rules(&inferred);
     println!(
         "transfer fidelity on the window (live run against the truth): speed RMSE {:.2} % of nominal, tilt RMSE {:.4} rad",
         100.0 * fidelity.speed_rmse_of_nominal,
@@ -233,10 +239,60 @@ pub fn run(args: Args) -> Result<()> {
         },
         report.digest
     );
+    recorded_step(&demo, &demo_part.mesh, params)?;
     proximity_step(out, params)?;
     see_the_run(out, &record_file);
     ensure!(replayed, "the offline replay differs from the live run");
     Ok(())
+}
+
+/// The L-shape demonstration as a teaching device records it ([`DEVICE`]), its rules inferred
+/// by the built-in model trained on such recordings: what the denoising found, and the rules
+/// against the truth.
+fn recorded_step(
+    demo: &[Output],
+    mesh: &knack_formats::Mesh,
+    params: knack_core::ControlParams,
+) -> Result<()> {
+    let model = RuleModel::from_bytes(
+        BUNDLED_RECORDED_MODEL,
+        Path::new("<bundled general_recorded.onnx>"),
+    )?;
+    let device = Recording {
+        rate_hz: DEVICE.rate_hz.map(|hz| hz.min(f64::from(params.rate_hz))),
+        ..DEVICE
+    };
+    let mut recorder = device.recorder(params.rate_hz, 7);
+    let recorded: Vec<_> = samples(demo, params.rate_hz)
+        .into_iter()
+        .filter_map(|s| recorder.record(s))
+        .collect();
+    let inferred = model.infer_demonstration(&recorded, mesh, Pace::of(&params))?;
+    println!(
+        "\nrecorded: the L-shape demonstration as a teaching device records it ({} samples at {:.0} Hz, 1 mm position noise), inferred by the general model trained on such recordings",
+        recorded.len(),
+        device.rate_hz.unwrap_or(0.0)
+    );
+    for warning in &inferred.warnings {
+        println!("  {warning}");
+    }
+    print_rules(&inferred);
+    Ok(())
+}
+
+/// The true rules of the L-shape demonstration beside those inferred, a line each.
+fn print_rules(inferred: &knack_learning::Inference) {
+    for (k, (t, i)) in TRUE_RULES.iter().zip(&inferred.rules).enumerate() {
+        println!(
+            "  {:<20} {:<8} {:>6.3}   {:<8} {:>6.3}  ({:.3})",
+            t.kind.name(),
+            t.target.name(),
+            t.value,
+            i.target.name(),
+            i.value,
+            inferred.confidence.get(k).copied().unwrap_or(0.0)
+        );
+    }
 }
 
 /// A proximity rule end to end, offline: demonstrated on a window, inferred by the bundled

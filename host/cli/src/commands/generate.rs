@@ -83,6 +83,11 @@ struct Device {
         hide_default_value = true
     )]
     time_jitter: f64,
+    /// Each demonstration draws its own recording, for training on recordings of every
+    /// quality: half exact, the others at a rate log-uniform between --record-hz and the
+    /// robot's and each amount uniform between 0 and the one given.
+    #[arg(long)]
+    vary_recording: bool,
 }
 
 impl Device {
@@ -94,6 +99,7 @@ impl Device {
             orientation_noise: self.orientation_noise,
             tremor: self.tremor,
             time_jitter: self.time_jitter,
+            varied: self.vary_recording,
         };
         recording.validate(robot.rate_hz)?;
         Ok(recording)

@@ -17,7 +17,7 @@ pub use read::{read_split, SplitData};
 pub use rules::{draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
 
-use crate::features::{features, Pace, Resampler, FEATURES};
+use crate::features::{features, prepare, Pace, FEATURES};
 use crate::recording::{Recorder, Recording};
 use knack_core::{ControlParams, Path, Rule, RuleSet};
 use knack_formats::Mesh;
@@ -31,7 +31,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 6;
+pub const GENERATOR_VERSION: u32 = 7;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -170,8 +170,8 @@ fn mix(seed: u64, object: usize, stream: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// Simulates `path` with `rules` on the robot `params` and returns the resampled
-/// demonstration, every tick recorded exactly.
+/// Simulates `path` with `rules` on the robot `params` and returns the demonstration, every
+/// tick recorded exactly, prepared for the features ([`prepare`]).
 pub fn demonstrate<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
@@ -181,7 +181,7 @@ pub fn demonstrate<const N: usize>(
     demonstrate_recorded(path, rules, params, exact)
 }
 
-/// [`demonstrate`], the samples taken and degraded by `recorder` before they are resampled.
+/// [`demonstrate`], the samples taken and degraded by `recorder` before they are prepared.
 pub fn demonstrate_recorded<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
@@ -189,18 +189,16 @@ pub fn demonstrate_recorded<const N: usize>(
     mut recorder: Recorder,
 ) -> Result<Vec<Sample>, SimulateError> {
     let dt = f64::from(params.dt());
-    let mut resampler = Resampler::default();
+    let mut recorded = Vec::new();
     simulate(path, rules, params, None, |o| {
         let tick = Sample {
             t: o.tick as f64 * dt,
             position: o.pose.position,
             orientation: o.pose.orientation,
         };
-        if let Some(recorded) = recorder.record(tick) {
-            resampler.push(recorded);
-        }
+        recorded.extend(recorder.record(tick));
     })?;
-    Ok(resampler.finish())
+    Ok(prepare(recorded, Pace::of(&params)).0)
 }
 
 /// Object `index` of the dataset: its workpiece, cloud and demonstrations.
