@@ -7,6 +7,10 @@ wherever the tool passes a node (*observable*); one whose velocity rule wins on 
 it only on the other class (*partly masked*): a window's strokes pass most crossings on
 straights, so a straight velocity rule hides a crossing rule nearly everywhere.
 
+A model without the proximity head reads a proximity rule as a velocity rule; its velocity and
+orientation metrics over the demonstrations that have no proximity rule (*no_proximity_rule*)
+are the ones to set beside its figures on data without such rules.
+
     python -m knack_train.observable --checkpoint models/NAME.pt --data DATA [--split test]
 """
 import argparse
@@ -15,7 +19,7 @@ import json
 import numpy as np
 
 from .data import load_split
-from .metrics import macro_f1
+from .metrics import macro_f1, metrics
 from .model import RuleNet
 from .train import predict
 
@@ -42,6 +46,13 @@ def scores(split, classes, values, keep):
     }
 
 
+def without_proximity(split, classes, values):
+    """The trainer's metrics over the samples with no proximity rule."""
+    keep = split.classes[:, 2] == 2
+    m = metrics(split.classes[keep], split.values[keep], classes[keep], values[keep])
+    return {k: m[k] for k in ("n", "combined_f1", "velocity_scale", "orientation_offset")}
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True)
@@ -55,7 +66,8 @@ def main():
     everything = shown | masked
     print(json.dumps({"all": scores(split, classes, values, everything),
                       "observable": scores(split, classes, values, shown),
-                      "partly_masked": scores(split, classes, values, masked)}, indent=2))
+                      "partly_masked": scores(split, classes, values, masked),
+                      "no_proximity_rule": without_proximity(split, classes, values)}, indent=2))
 
 
 if __name__ == "__main__":

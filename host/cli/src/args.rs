@@ -65,16 +65,19 @@ pub fn read_demonstration(
         TimeUnit::Ms => 1e-3,
         TimeUnit::S => 1.0,
     };
+    // Times count from the first sample: a device's epoch time stamps are read as they are.
+    let start = demo.first().map_or(0.0, |s| s.t);
     for s in &mut demo {
         s.position *= metres;
-        s.t *= seconds;
+        s.t = (s.t - start) * seconds;
     }
     within_reach(file, &demo)?;
     Ok((demo, knack_learning::features::Pace::of(robot)))
 }
 
-/// Refuses a demonstration, in metres and seconds, with a coordinate beyond
-/// ±[`knack_core::MAX_COORDINATE_M`] or a time beyond ±[`MAX_SECONDS`], naming the sample.
+/// Refuses a demonstration, in metres and seconds from its first sample, with a coordinate
+/// beyond ±[`knack_core::MAX_COORDINATE_M`] or a time beyond [`MAX_SECONDS`], naming the
+/// sample.
 fn within_reach(file: &Path, demo: &[knack_formats::Sample]) -> Result<(), FileError> {
     let reach = knack_core::MAX_COORDINATE_M;
     let far = |s: &knack_formats::Sample| {
@@ -91,7 +94,7 @@ fn within_reach(file: &Path, demo: &[knack_formats::Sample]) -> Result<(), FileE
         return Err(FileError::unusable(
             file,
             format!(
-                "sample {}: a time beyond ±{MAX_SECONDS:e} s (see --time-unit)",
+                "sample {}: more than {MAX_SECONDS:e} s after the first sample (see --time-unit)",
                 k + 1
             ),
         ));

@@ -195,7 +195,7 @@ fn numbers_out_of_reach_are_refused_by_name_not_carried_through() {
             vec![
                 "infer", "--model", model, "--traj", &late, "--cad", &triangle,
             ],
-            "late.csv: sample 3: a time beyond",
+            "late.csv: sample 3: more than 1e9 s after the first sample",
         ),
         (
             vec![
@@ -713,6 +713,97 @@ fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
         .and_then(|x| x.parse().ok())
         .unwrap_or_else(|| panic!("no noise line: {told}"));
     assert!((mm / (sigma * 1e3) - 1.0).abs() < 0.25, "σ {sigma}: {told}");
+}
+
+/// The rules of a `knack infer` output as (kind, target, value).
+fn inferred_rules(stdout: &[u8]) -> Vec<(String, String, f64)> {
+    let json: serde_json::Value = serde_json::from_slice(stdout).unwrap();
+    json["rules"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| {
+            (
+                r["kind"].as_str().unwrap().to_owned(),
+                r["target"].as_str().unwrap().to_owned(),
+                r["value"].as_f64().unwrap(),
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn a_tracking_glitch_is_dropped_and_epoch_time_stamps_are_read() {
+    // Invariant: a 20 Hz demonstration stamped in epoch seconds, with one sample (anywhere but
+    // its ends) thrown 8 to 30 mm off the path in a random direction, gets the clean
+    // recording's rules (the same classes, values within 0.02), and a warning naming the
+    // sample; the clean one gets no such warning.
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    knack_ok(&[
+        "workpiece",
+        "--family",
+        "lshape",
+        "--seed",
+        "5",
+        "--out",
+        &p("l"),
+    ]);
+    let rules = write(d, "rules.json", RULES);
+    knack_ok(&[
+        "simulate",
+        "--path",
+        &p("l/path.csv"),
+        "--rules",
+        &rules,
+        "--every",
+        "50",
+        "--out",
+        &p("demo.csv"),
+    ]);
+    let text = std::fs::read_to_string(p("demo.csv")).unwrap();
+    let rows = text.lines().count() - 1;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+    for _ in 0..3 {
+        let thrown = rng.random_range(4..rows - 4);
+        let away: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+        let norm = away.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let offset = rng.random_range(0.008..0.03);
+        let glitched: String = text
+            .lines()
+            .enumerate()
+            .map(|(i, line)| {
+                if i == 0 {
+                    return format!("{line}\n");
+                }
+                let mut cells: Vec<String> = line.split(',').map(String::from).collect();
+                cells[0] = format!("{}", cells[0].parse::<f64>().unwrap() + 1.7e9);
+                if i == thrown {
+                    for (cell, a) in cells[1..4].iter_mut().zip(away) {
+                        *cell = format!("{}", cell.parse::<f64>().unwrap() + a / norm * offset);
+                    }
+                }
+                format!("{}\n", cells.join(","))
+            })
+            .collect();
+        let run = infer_lshape(&write(d, "glitched.csv", &glitched), &p("l/part.obj"));
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert!(run.status.success(), "{err}");
+        assert!(
+            err.contains(&format!("(the first: sample {thrown} at")),
+            "sample {thrown}: {err}"
+        );
+        let clean = infer_lshape(&p("demo.csv"), &p("l/part.obj"));
+        assert!(!String::from_utf8_lossy(&clean.stderr).contains("glitch"));
+        let (want, got) = (inferred_rules(&clean.stdout), inferred_rules(&run.stdout));
+        assert_eq!(want.len(), got.len());
+        for (w, g) in want.iter().zip(&got) {
+            assert_eq!((&w.0, &w.1), (&g.0, &g.1), "{want:?} {got:?}");
+            assert!((w.2 - g.2).abs() <= 0.02, "{want:?} {got:?}");
+        }
+    }
 }
 
 #[test]

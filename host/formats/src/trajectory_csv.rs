@@ -47,7 +47,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         ));
     }
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let increasing = "column 1 (t): time must increase";
+    let increasing =
+        |t: f64, before: f64| format!("column 1 (t): time must increase: {t} after {before}");
     let pieces = crate::text::read_pieces(&text, start, 2, |lines| {
         let mut rows: Vec<(u64, Sample)> = Vec::new();
         for (number, line) in lines {
@@ -56,13 +57,15 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             }
             let invalid = |what: String| FileError::invalid(file, number, what);
             let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
-            if rows.last().is_some_and(|(_, s)| v[0] <= s.t) {
-                return Err(invalid(increasing.into()));
+            if let Some((_, s)) = rows.last().filter(|(_, s)| v[0] <= s.t) {
+                return Err(invalid(increasing(v[0], s.t)));
             }
             let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
             let norm = q.norm();
             if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-                return Err(invalid("columns 5-8: quaternion norm is not 1".into()));
+                return Err(invalid(format!(
+                    "columns 5-8: quaternion norm {norm} is not 1 (within {UNIT_QUATERNION_TOLERANCE})"
+                )));
             }
             let sample = Sample {
                 t: v[0],
@@ -76,8 +79,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
     // Time must increase across the pieces' seams too.
     let mut out: Vec<Sample> = Vec::with_capacity(pieces.iter().map(Vec::len).sum());
     for (number, sample) in pieces.into_iter().flatten() {
-        if out.last().is_some_and(|s| sample.t <= s.t) {
-            return Err(FileError::invalid(file, number, increasing));
+        if let Some(s) = out.last().filter(|s| sample.t <= s.t) {
+            return Err(FileError::invalid(file, number, increasing(sample.t, s.t)));
         }
         out.push(sample);
     }

@@ -13,6 +13,7 @@
 //! trainer sees demonstrations denoised exactly as `knack infer` denoises the user's.
 
 use crate::features::Pace;
+use crate::glitches::{glitches, jump, without, Glitch, Jump};
 use knack_formats::Sample;
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -44,9 +45,34 @@ pub struct Noise {
     pub position_window: f64,
     /// Half-width of the orientation window, seconds; 0 where they were kept.
     pub orientation_window: f64,
+    /// Samples dropped as glitches ([`crate::glitches`]), and the first of them.
+    pub glitches: usize,
+    pub first_glitch: Option<Glitch>,
+    /// The recording's largest jump, if it has one.
+    pub jump: Option<Jump>,
 }
 
 impl Noise {
+    /// What was found and done, a line each for the user; none for a recording kept as it is.
+    pub fn warnings(&self) -> Vec<String> {
+        let glitch = self.first_glitch.map(|g| {
+            format!(
+                "{} sample{} thrown off the path and back dropped as a tracking glitch (the \
+                 first: sample {} at t {:.3} s, {:.1} mm off its neighbours)",
+                self.glitches,
+                if self.glitches == 1 { "" } else { "s" },
+                g.index + 1,
+                g.t,
+                g.offset * 1e3
+            )
+        });
+        glitch
+            .into_iter()
+            .chain(self.jump.map(|j| j.described()))
+            .chain(self.described())
+            .collect()
+    }
+
     /// What was taken out, in a line for the user; `None` for a recording kept as it is.
     pub fn described(&self) -> Option<String> {
         let mut parts = Vec::new();
@@ -72,20 +98,45 @@ impl Noise {
     }
 }
 
-/// `samples` (time-ordered) with their noise taken out, and what was found. Samples whose
-/// noise is below [`POSITION_FLOOR`] / [`ORIENTATION_FLOOR`] keep that part unchanged.
+/// `samples` (time-ordered) with their glitches dropped and their noise taken out, and what
+/// was found. Samples whose noise is below [`POSITION_FLOOR`] / [`ORIENTATION_FLOOR`] keep
+/// that part unchanged.
 pub fn denoise(samples: Vec<Sample>, pace: Pace) -> (Vec<Sample>, Noise) {
     let Some(interval) = median_interval(&samples) else {
         return (samples, Noise::default());
     };
-    let mut noise = Noise {
-        position: deviation(&samples, |s, first| {
+    let mut noise = estimate(&samples);
+    let dropped = glitches(&samples, noise.position.max(POSITION_FLOOR));
+    noise.glitches = dropped.len();
+    noise.first_glitch = dropped.first().copied();
+    let samples = if dropped.is_empty() {
+        samples
+    } else {
+        without(samples, &dropped)
+    };
+    noise.jump = jump(&samples, median_step(&samples), interval);
+    smoothed(samples, noise, interval, pace)
+}
+
+/// The position and orientation noise of `samples`.
+fn estimate(samples: &[Sample]) -> Noise {
+    Noise {
+        position: deviation(samples, |s, first| {
             (s.position.cast::<f64>() - first.position.cast::<f64>()).into()
         }),
         // A small rotation vector moves a unit quaternion by half its length.
-        orientation: 2.0 * deviation(&samples, aligned_to),
+        orientation: 2.0 * deviation(samples, aligned_to),
         ..Noise::default()
-    };
+    }
+}
+
+/// `samples` with the noise found in them taken out where it is above the floors.
+fn smoothed(
+    samples: Vec<Sample>,
+    mut noise: Noise,
+    interval: f64,
+    pace: Pace,
+) -> (Vec<Sample>, Noise) {
     // Single precision rounds a position by up to half an ulp: noise below that is not the
     // device's.
     let noisy = [
@@ -153,6 +204,18 @@ fn median_interval(samples: &[Sample]) -> Option<f64> {
         .collect();
     let median = quantile(&mut dt, 0.5);
     (median.is_finite() && median > 0.0).then_some(median)
+}
+
+/// The median distance between consecutive samples (of at most [`ESTIMATED`] steps spread
+/// evenly over the recording), metres.
+fn median_step(samples: &[Sample]) -> f64 {
+    let mut steps: Vec<f64> = spread(samples.len().saturating_sub(1))
+        .map(|i| f64::from((samples[i + 1].position - samples[i].position).norm()))
+        .collect();
+    if steps.is_empty() {
+        return 0.0;
+    }
+    quantile(&mut steps, 0.5)
 }
 
 /// Windows (or steps) a noise estimate reads at most: enough for its quartile to within about

@@ -68,6 +68,8 @@ pub enum ModelError {
     Run(String),
     #[error("the demonstration has {0} feature rows; at least 2 are needed")]
     TooShort(usize),
+    #[error("the demonstration's samples travel only {:.1} mm in all, too little to read rules from (are its positions in metres? see --units)", metres * 1e3)]
+    TooLittle { metres: f64 },
     #[error("the demonstration's samples travel {metres:.0} m in all, more than the {limit:.0} m knack prepares (are its positions in millimetres? declare them: --units mm)")]
     TooLong { metres: f64, limit: f64 },
 }
@@ -123,8 +125,8 @@ pub struct Inference {
     /// replaces them: velocity factor, tilt, proximity factor and proximity threshold (1 and
     /// 0 from a model without the proximity head).
     pub raw_values: [f32; 4],
-    /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: noise
-    /// it took out ([`Noise::described`](crate::denoise::Noise::described)), its pace far
+    /// What [`RuleModel::infer_demonstration`] found unusual about the demonstration: glitches
+    /// it dropped, a jump, noise it took out ([`Noise::warnings`](crate::denoise::Noise::warnings)), its pace far
     /// from its robot's ([`pace_warning`]), or its length or pace outside what the
     /// model was trained on ([`Seen`]). The rules are inferred all the same.
     pub warnings: Vec<String>,
@@ -367,7 +369,10 @@ impl RuleModel {
         }
         let (samples, noise) = prepare(demo.to_vec(), pace);
         let features = features(&samples, pace, &skeleton);
-        let mut warnings: Vec<String> = noise.described().into_iter().collect();
+        if features.len() < 2 {
+            return Err(ModelError::TooLittle { metres });
+        }
+        let mut warnings = noise.warnings();
         warnings.extend(pace_warning(&features, pace));
         if let Some(seen) = &self.seen {
             warnings.extend(seen.unusual(&features));

@@ -12,6 +12,7 @@ pub mod dataset;
 pub mod denoise;
 pub mod eval;
 pub mod features;
+pub mod glitches;
 pub mod infer;
 pub mod labels;
 pub mod metrics;

@@ -1,7 +1,7 @@
 //! `knack host`: the host process of the live system.
 
 use crate::args::{delay_seconds, seconds, DemonstrationArgs, ModelArg, RobotArg, UnitsArg};
-use anyhow::Result;
+use anyhow::{Context, Result};
 use knack_core::RuleSet;
 use knack_formats::{output, read_rules_json, rules_to_json, Destination};
 use knack_live::host::{self, Feed, CONTROLLER_SILENCE};
@@ -49,7 +49,9 @@ pub fn run(args: Args) -> Result<()> {
     let model = args.model.load()?;
     let robot = args.robot.params("host")?;
     let (demo, cad, pace) = args.demonstration.read(&robot)?;
-    let inferred = model.infer_demonstration(&demo, &cad, pace)?;
+    let inferred = model
+        .infer_demonstration(&demo, &cad, pace)
+        .with_context(|| args.demonstration.demo.display().to_string())?;
     crate::args::warn_of_unusual("host", &args.demonstration.demo, &inferred);
     eprintln!(
         "host: inferred {}",

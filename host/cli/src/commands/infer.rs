@@ -3,7 +3,7 @@
 use crate::args::{
     print_json, read_demonstration, warn_of_unusual, ModelArg, RecordingArgs, RobotArg, UnitsArg,
 };
-use anyhow::Result;
+use anyhow::{Context, Result};
 use knack_formats::read_mesh;
 use knack_formats::rules_json::RulesFile;
 use std::path::PathBuf;
@@ -38,7 +38,9 @@ pub fn run(args: Args) -> Result<()> {
     let units = UnitsArg { units: args.units };
     let (demo, pace) = read_demonstration(&args.traj, units, &args.recording, &robot)?;
     let cad = read_mesh(&args.cad)?;
-    let inferred = model.infer_demonstration(&demo, &cad, pace)?;
+    let inferred = model
+        .infer_demonstration(&demo, &cad, pace)
+        .with_context(|| args.traj.display().to_string())?;
     warn_of_unusual("infer", &args.traj, &inferred);
     print_json(&RulesFile::new(&inferred.rules, Some(&inferred.confidence)))
 }
