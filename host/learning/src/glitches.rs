@@ -41,8 +41,17 @@ pub struct Jump {
 }
 
 impl Jump {
-    /// A line for the user.
+    /// A line for the user (times from the first sample).
     pub fn described(&self) -> String {
+        if self.distance < SHORTEST_JUMP {
+            return format!(
+                "the recording has no samples for {:.3} s (from t {:.3} to {:.3} s): a device \
+                 that paused, or two recordings in one file? The rules are read from all of it",
+                self.t[1] - self.t[0],
+                self.t[0],
+                self.t[1]
+            );
+        }
         format!(
             "the recording jumps {:.3} m in {:.3} s (from t {:.3} to {:.3} s): two recordings in \
              one file, or a device that lost the tool? The rules are read from all of it",
@@ -174,27 +183,46 @@ mod tests {
         }
     }
 
-    /// Invariant: a recording played twice, the second pass 0.3 m away or 10 s later, reports
-    /// the step between the passes as its jump; a smooth one reports none.
+    /// Invariant: a recording played twice (the second pass 0.3 m away) reports the step
+    /// between the passes as its jump, and one with 10 s without samples reports that gap; a
+    /// smooth one reports none.
     #[test]
-    fn a_second_pass_in_the_file_is_a_jump() {
+    fn a_second_pass_in_the_file_is_a_jump_and_a_pause_a_gap() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let once = stroke(&mut rng, 0.002);
         assert_eq!(jump(&once, 0.002, 0.05), None);
         let end = once.last().unwrap().t;
-        for (away, pause) in [(0.3, 0.05), (0.0, 10.0)] {
-            let twice: Vec<Sample> = once
-                .iter()
-                .copied()
-                .chain(once.iter().map(|s| Sample {
-                    t: s.t + end + pause,
-                    position: s.position + Vector3::new(away, 0.0, 0.0),
-                    ..*s
-                }))
-                .collect();
-            let j = jump(&twice, 0.002, 0.05).unwrap();
-            assert_eq!(j.t, [end, end + pause]);
-            assert!(j.described().contains("two recordings in one file"));
-        }
+        let twice: Vec<Sample> = once
+            .iter()
+            .copied()
+            .chain(once.iter().map(|s| Sample {
+                t: s.t + end + 0.05,
+                position: s.position + Vector3::new(0.3, 0.0, 0.0),
+                ..*s
+            }))
+            .collect();
+        let j = jump(&twice, 0.002, 0.05).unwrap();
+        assert_eq!(j.t, [end, end + 0.05]);
+        assert!(
+            j.described().contains("two recordings in one file"),
+            "{}",
+            j.described()
+        );
+        let half = once.len() / 2;
+        let paused: Vec<Sample> = once
+            .iter()
+            .enumerate()
+            .map(|(i, s)| Sample {
+                t: s.t + if i < half { 0.0 } else { 10.0 },
+                ..*s
+            })
+            .collect();
+        let gap = jump(&paused, 0.002, 0.05).unwrap();
+        assert_eq!(gap.t, [once[half - 1].t, once[half].t + 10.0]);
+        assert!(
+            gap.described().contains("no samples for 10.050 s"),
+            "{}",
+            gap.described()
+        );
     }
 }
