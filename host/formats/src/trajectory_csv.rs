@@ -43,7 +43,17 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         return Err(FileError::invalid(
             file,
             1,
-            format!("header must start with {}", DEMONSTRATION_COLUMNS.join(",")),
+            match header.trim_ascii() {
+                [] => format!(
+                    "the file is empty or its first line is blank; the header must start with {}",
+                    DEMONSTRATION_COLUMNS.join(",")
+                ),
+                found => format!(
+                    "header must start with {} (lower case, comma-separated), found {}",
+                    DEMONSTRATION_COLUMNS.join(","),
+                    crate::text::quoted(found)
+                ),
+            },
         ));
     }
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
