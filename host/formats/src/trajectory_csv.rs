@@ -77,9 +77,18 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
                     "columns 5-8: quaternion norm {norm} is not 1 (within {UNIT_QUATERNION_TOLERANCE})"
                 )));
             }
+            let position = Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32);
+            if let Some(k) = position.iter().position(|x| !x.is_finite()) {
+                return Err(invalid(format!(
+                    "column {} ({}): {:e} is beyond single precision (±3.4e38)",
+                    k + 2,
+                    DEMONSTRATION_COLUMNS[k + 1],
+                    v[k + 1]
+                )));
+            }
             let sample = Sample {
                 t: v[0],
-                position: Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32),
+                position,
                 orientation: Quat::new_unchecked(q / norm),
             };
             rows.push((number, sample));
@@ -256,6 +265,20 @@ fn push_row(columns: &mut Columns<12>, b: &mut Vec<u8>, r: &Row, rate_hz: u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_coordinate_beyond_single_precision_is_refused_by_column() {
+        // Found by the trajectory_csv fuzz target: 3e88 is a finite f64 and an infinite f32.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.csv");
+        let rows = "0,0,0,0,1,0,0,0\n0.1,0,3e88,0,1,0,0,0\n0.2,0,0,0,1,0,0,0\n";
+        std::fs::write(&file, format!("t,x,y,z,qw,qx,qy,qz\n{rows}")).unwrap();
+        let err = read_trajectory_csv(&file).unwrap_err().to_string();
+        assert!(
+            err.contains(":3: column 3 (y): 3e88 is beyond single precision"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn rows_are_decimated_keeping_the_last_and_read_back() {
