@@ -642,26 +642,12 @@ fn segment_with_a_mesh_tags_the_distances_the_plan_gives() {
     );
 }
 
-#[test]
-fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
-    // Invariant: `knack infer` on a demonstration recorded at 20 Hz with Gaussian position
-    // noise of σ drawn from 0.3 to 2 mm says on stderr that it took out noise of about σ
-    // (within 25 %) and still prints its rules; the same demonstration recorded cleanly at
-    // 20 Hz gets no such line.
-    use rand::{Rng, SeedableRng};
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
-    knack_ok(&[
-        "workpiece",
-        "--family",
-        "lshape",
-        "--seed",
-        "3",
-        "--out",
-        &p("l"),
-    ]);
-    let rules = write(d, "rules.json", RULES);
+/// An L-shape workpiece of `seed` in `dir/l` and its demonstration under [`RULES`], simulated
+/// and kept at every 50th tick (20 Hz), in `dir/demo.csv`: the demonstration's file name.
+fn lshape_demo(dir: &Path, seed: &str) -> String {
+    let p = |name: &str| dir.join(name).to_string_lossy().into_owned();
+    lshape_part(dir, seed);
+    let rules = write(dir, "rules.json", RULES);
     knack_ok(&[
         "simulate",
         "--path",
@@ -673,25 +659,59 @@ fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
         "--out",
         &p("demo.csv"),
     ]);
-    let text = std::fs::read_to_string(p("demo.csv")).unwrap();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-    let sigma: f64 = rng.random_range(3e-4..2e-3);
-    let noisy: String = text
-        .lines()
+    p("demo.csv")
+}
+
+/// An L-shape workpiece of `seed` in `dir/l`.
+fn lshape_part(dir: &Path, seed: &str) {
+    let out = dir.join("l").to_string_lossy().into_owned();
+    knack_ok(&[
+        "workpiece",
+        "--family",
+        "lshape",
+        "--seed",
+        seed,
+        "--out",
+        &out,
+    ]);
+}
+
+/// The CSV `text` with each data row's cells rewritten by `edit(row number from 1, cells)`.
+fn rewrite_rows(text: &str, mut edit: impl FnMut(usize, &mut [String])) -> String {
+    text.lines()
         .enumerate()
         .map(|(i, line)| {
             if i == 0 {
                 return format!("{line}\n");
             }
             let mut cells: Vec<String> = line.split(',').map(String::from).collect();
-            for cell in &mut cells[1..4] {
-                let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
-                let n = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
-                *cell = format!("{}", cell.parse::<f64>().unwrap() + sigma * n);
-            }
+            edit(i, &mut cells);
             format!("{}\n", cells.join(","))
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
+    // Invariant: `knack infer` on a demonstration recorded at 20 Hz with Gaussian position
+    // noise of σ drawn from 0.3 to 2 mm says on stderr that it took out noise of about σ
+    // (within 25 %) and still prints its rules; the same demonstration recorded cleanly at
+    // 20 Hz gets no such line.
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    let demo = lshape_demo(d, "3");
+    let text = std::fs::read_to_string(&demo).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+    let sigma: f64 = rng.random_range(3e-4..2e-3);
+    let noisy = rewrite_rows(&text, |_, cells| {
+        for cell in &mut cells[1..4] {
+            let (u, v): (f64, f64) = (1.0 - rng.random::<f64>(), rng.random());
+            let n = (-2.0 * u.ln()).sqrt() * (std::f64::consts::TAU * v).cos();
+            *cell = format!("{}", cell.parse::<f64>().unwrap() + sigma * n);
+        }
+    });
     let noisy_file = write(d, "noisy.csv", &noisy);
     let infer = |traj: &str| {
         let run = infer_lshape(traj, &p("l/part.obj"));
@@ -703,7 +723,7 @@ fn a_noisy_recording_is_told_with_its_noise_and_a_clean_one_is_not() {
         assert!(String::from_utf8_lossy(&run.stdout).contains("velocity_scale"));
         String::from_utf8_lossy(&run.stderr).into_owned()
     };
-    let clean = infer(&p("demo.csv"));
+    let clean = infer(&demo);
     assert!(!clean.contains("noise"), "{clean}");
     let told = infer(&noisy_file);
     let mm: f64 = told
@@ -742,28 +762,8 @@ fn a_tracking_glitch_is_dropped_and_epoch_time_stamps_are_read() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let p = |name: &str| d.join(name).to_string_lossy().into_owned();
-    knack_ok(&[
-        "workpiece",
-        "--family",
-        "lshape",
-        "--seed",
-        "5",
-        "--out",
-        &p("l"),
-    ]);
-    let rules = write(d, "rules.json", RULES);
-    knack_ok(&[
-        "simulate",
-        "--path",
-        &p("l/path.csv"),
-        "--rules",
-        &rules,
-        "--every",
-        "50",
-        "--out",
-        &p("demo.csv"),
-    ]);
-    let text = std::fs::read_to_string(p("demo.csv")).unwrap();
+    let demo = lshape_demo(d, "5");
+    let text = std::fs::read_to_string(&demo).unwrap();
     let rows = text.lines().count() - 1;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
     for _ in 0..3 {
@@ -771,23 +771,14 @@ fn a_tracking_glitch_is_dropped_and_epoch_time_stamps_are_read() {
         let away: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
         let norm = away.iter().map(|x| x * x).sum::<f64>().sqrt();
         let offset = rng.random_range(0.008..0.03);
-        let glitched: String = text
-            .lines()
-            .enumerate()
-            .map(|(i, line)| {
-                if i == 0 {
-                    return format!("{line}\n");
+        let glitched = rewrite_rows(&text, |i, cells| {
+            cells[0] = format!("{}", cells[0].parse::<f64>().unwrap() + 1.7e9);
+            if i == thrown {
+                for (cell, a) in cells[1..4].iter_mut().zip(away) {
+                    *cell = format!("{}", cell.parse::<f64>().unwrap() + a / norm * offset);
                 }
-                let mut cells: Vec<String> = line.split(',').map(String::from).collect();
-                cells[0] = format!("{}", cells[0].parse::<f64>().unwrap() + 1.7e9);
-                if i == thrown {
-                    for (cell, a) in cells[1..4].iter_mut().zip(away) {
-                        *cell = format!("{}", cell.parse::<f64>().unwrap() + a / norm * offset);
-                    }
-                }
-                format!("{}\n", cells.join(","))
-            })
-            .collect();
+            }
+        });
         let run = infer_lshape(&write(d, "glitched.csv", &glitched), &p("l/part.obj"));
         let err = String::from_utf8_lossy(&run.stderr);
         assert!(run.status.success(), "{err}");
@@ -795,7 +786,7 @@ fn a_tracking_glitch_is_dropped_and_epoch_time_stamps_are_read() {
             err.contains(&format!("(the first: sample {thrown} at")),
             "sample {thrown}: {err}"
         );
-        let clean = infer_lshape(&p("demo.csv"), &p("l/part.obj"));
+        let clean = infer_lshape(&demo, &p("l/part.obj"));
         assert!(!String::from_utf8_lossy(&clean.stderr).contains("glitch"));
         let (want, got) = (inferred_rules(&clean.stdout), inferred_rules(&run.stdout));
         assert_eq!(want.len(), got.len());
@@ -814,15 +805,7 @@ fn a_demonstration_that_jumps_kilometres_is_refused_by_name_not_resampled() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let p = |name: &str| d.join(name).to_string_lossy().into_owned();
-    knack_ok(&[
-        "workpiece",
-        "--family",
-        "lshape",
-        "--seed",
-        "3",
-        "--out",
-        &p("l"),
-    ]);
+    lshape_part(d, "3");
     let rows: String = [0.0, 900.0, -900.0, 900.0]
         .iter()
         .enumerate()

@@ -199,18 +199,20 @@ fn median_interval(samples: &[Sample]) -> Option<f64> {
     if samples.len() < 8 {
         return None;
     }
-    let mut dt: Vec<f64> = spread(samples.len() - 1)
-        .map(|i| samples[i + 1].t - samples[i].t)
-        .collect();
-    let median = quantile(&mut dt, 0.5);
+    let median = median_of_steps(samples, |a, b| b.t - a.t);
     (median.is_finite() && median > 0.0).then_some(median)
 }
 
-/// The median distance between consecutive samples (of at most [`ESTIMATED`] steps spread
-/// evenly over the recording), metres.
+/// The median distance between consecutive samples, metres.
 fn median_step(samples: &[Sample]) -> f64 {
+    median_of_steps(samples, |a, b| f64::from((b.position - a.position).norm()))
+}
+
+/// The median of `step(sample, next)` over at most [`ESTIMATED`] steps spread evenly over the
+/// recording; 0 with fewer than two samples.
+fn median_of_steps(samples: &[Sample], step: impl Fn(&Sample, &Sample) -> f64) -> f64 {
     let mut steps: Vec<f64> = spread(samples.len().saturating_sub(1))
-        .map(|i| f64::from((samples[i + 1].position - samples[i].position).norm()))
+        .map(|i| step(&samples[i], &samples[i + 1]))
         .collect();
     if steps.is_empty() {
         return 0.0;
