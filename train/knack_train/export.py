@@ -27,7 +27,8 @@ def example(split, n=3):
 def seen(manifest, split):
     """What the training demonstrations span, for the Rust side's warning of unusual ones:
     their lengths in feature steps and their straight paces (per demonstration, the element
-    n // 2 of its n sorted straight-step speeds; knack-learning's `straight_pace`)."""
+    n // 2 of its n sorted straight-step speeds; knack-learning's `straight_pace`), and how
+    many had an active proximity rule (a head that saw none is not asked)."""
     speed, corner = (manifest["features"].index(k) for k in ("speed", "corner"))
     lengths, paces = np.diff(split.offsets), []
     for a, b in zip(split.offsets[:-1], split.offsets[1:]):
@@ -36,7 +37,8 @@ def seen(manifest, split):
         if len(straight):
             paces.append(float(straight[len(straight) // 2]))
     return {"steps": [int(lengths.min()), int(lengths.max())],
-            "straight_pace": [min(paces), max(paces)] if paces else [0.0, float("inf")]}
+            "straight_pace": [min(paces), max(paces)] if paces else [0.0, float("inf")],
+            "proximity_rules": int(np.sum(split.classes[:, 2] != 2))}
 
 
 def export(model, manifest, split, path, train=None):

@@ -820,3 +820,70 @@ fn a_demonstration_that_jumps_kilometres_is_refused_by_name_not_resampled() {
         "{err}"
     );
 }
+
+#[test]
+fn a_part_in_another_frame_is_told_and_an_unlearnt_proximity_head_is_not_asked() {
+    // Invariant: `knack infer` warns when the part cannot be where its demonstration is: moved
+    // by 1 to 100 m in a random direction, or its vertices read in millimetres as metres; the
+    // part as generated gets no such warning. The general model (its metadata says its
+    // training demonstrations had no proximity rule) prints the two class rules only.
+    use rand::{Rng, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let p = |name: &str| d.join(name).to_string_lossy().into_owned();
+    let demo = lshape_demo(d, "5");
+    let obj = std::fs::read_to_string(p("l/part.obj")).unwrap();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let distance: f64 = 10f64.powf(rng.random_range(0.0..2.0));
+    let direction: [f64; 3] = std::array::from_fn(|_| rng.random_range(-1.0..1.0));
+    let norm = direction.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let edit = |f: &dyn Fn(usize, f64) -> f64| -> String {
+        obj.lines()
+            .map(|line| match line.strip_prefix("v ") {
+                Some(xyz) => {
+                    let v: Vec<String> = xyz
+                        .split_whitespace()
+                        .enumerate()
+                        .map(|(k, x)| format!("{}", f(k, x.parse().unwrap())))
+                        .collect();
+                    format!("v {}\n", v.join(" "))
+                }
+                None => format!("{line}\n"),
+            })
+            .collect()
+    };
+    let moved = write(
+        d,
+        "moved.obj",
+        &edit(&|k, x| x + distance * direction[k] / norm),
+    );
+    let millimetres = write(d, "mm.obj", &edit(&|_, x| x * 1e3));
+    let told = |cad: &str| {
+        let run = infer_lshape(&demo, cad);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        String::from_utf8_lossy(&run.stderr).contains("same frame and units")
+    };
+    assert!(!told(&p("l/part.obj")));
+    assert!(told(&moved), "moved by {distance} m");
+    assert!(told(&millimetres));
+    let general = concat!(env!("CARGO_MANIFEST_DIR"), "/../../models/general.onnx");
+    let run = knack(&[
+        "infer",
+        "--model",
+        general,
+        "--traj",
+        &demo,
+        "--cad",
+        &p("l/part.obj"),
+    ]);
+    assert!(run.status.success());
+    let kinds: Vec<String> = inferred_rules(&run.stdout)
+        .into_iter()
+        .map(|r| r.0)
+        .collect();
+    assert_eq!(kinds, ["velocity_scale", "orientation_offset"]);
+}

@@ -30,7 +30,9 @@ pub struct Sample {
     pub orientation: Quat,
 }
 
-/// Reads a demonstration: at least 3 samples, time increasing, unit quaternions.
+/// Reads a demonstration: at least 3 samples, time increasing, unit quaternions. A row that
+/// repeats the one before it exactly (time and pose, as some loggers write while nothing
+/// moves) says nothing new and is dropped; a repeated time with another pose is an error.
 pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
     let text = crate::text::read_regular(file)?;
     let header = crate::text::lines_of(&text)
@@ -57,8 +59,9 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         ));
     }
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let increasing =
-        |t: f64, before: f64| format!("column 1 (t): time must increase: {t} after {before}");
+    let increasing = |t: f64, before: f64| {
+        format!("column 1 (t): time must increase: {t} after {before} (only a row that repeats the one before it exactly may repeat its time)")
+    };
     let pieces = crate::text::read_pieces(&text, start, 2, |lines| {
         let mut rows: Vec<(u64, Sample)> = Vec::new();
         for (number, line) in lines {
@@ -67,9 +70,6 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             }
             let invalid = |what: String| FileError::invalid(file, number, what);
             let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
-            if let Some((_, s)) = rows.last().filter(|(_, s)| v[0] <= s.t) {
-                return Err(invalid(increasing(v[0], s.t)));
-            }
             let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
             let norm = q.norm();
             if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
@@ -91,17 +91,30 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
                 position,
                 orientation: Quat::new_unchecked(q / norm),
             };
-            rows.push((number, sample));
+            match rows.last() {
+                Some((_, before)) if *before == sample => {}
+                Some((_, before)) if sample.t <= before.t => {
+                    return Err(invalid(increasing(sample.t, before.t)))
+                }
+                _ => rows.push((number, sample)),
+            }
         }
         Ok(rows)
     })?;
-    // Time must increase across the pieces' seams too.
+    // The same across the pieces' seams.
     let mut out: Vec<Sample> = Vec::with_capacity(pieces.iter().map(Vec::len).sum());
     for (number, sample) in pieces.into_iter().flatten() {
-        if let Some(s) = out.last().filter(|s| sample.t <= s.t) {
-            return Err(FileError::invalid(file, number, increasing(sample.t, s.t)));
+        match out.last() {
+            Some(before) if *before == sample => {}
+            Some(before) if sample.t <= before.t => {
+                return Err(FileError::invalid(
+                    file,
+                    number,
+                    increasing(sample.t, before.t),
+                ))
+            }
+            _ => out.push(sample),
         }
-        out.push(sample);
     }
     if out.len() < 3 {
         return Err(FileError::unusable(file, "fewer than 3 samples"));
@@ -276,6 +289,31 @@ mod tests {
         let err = read_trajectory_csv(&file).unwrap_err().to_string();
         assert!(
             err.contains(":3: column 3 (y): 3e88 is beyond single precision"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_row_repeated_exactly_is_dropped_and_a_repeated_time_with_another_pose_is_refused() {
+        // Invariant: exact repeats, within a piece and across the seams of a file read in
+        // pieces on every core, leave the samples of the file without them; a repeated time
+        // whose pose differs is refused by its line.
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.csv");
+        let row = |i: usize| format!("{},{},0,0.1,1,0,0,0\n", i as f64 * 0.01, i as f64 * 1e-4);
+        let rows = 200_000; // over the size read in pieces
+        let once: String = (0..rows).map(row).collect();
+        let twice: String = (0..rows).map(|i| row(i).repeat(1 + i % 2)).collect();
+        std::fs::write(&file, format!("t,x,y,z,qw,qx,qy,qz\n{once}")).unwrap();
+        let expected = read_trajectory_csv(&file).unwrap();
+        std::fs::write(&file, format!("t,x,y,z,qw,qx,qy,qz\n{twice}")).unwrap();
+        assert_eq!(read_trajectory_csv(&file).unwrap(), expected);
+        let moved =
+            "0,0,0,0,1,0,0,0\n0.1,0,0,0,1,0,0,0\n0.1,0.001,0,0,1,0,0,0\n0.2,0,0,0,1,0,0,0\n";
+        std::fs::write(&file, format!("t,x,y,z,qw,qx,qy,qz\n{moved}")).unwrap();
+        let err = read_trajectory_csv(&file).unwrap_err().to_string();
+        assert!(
+            err.contains(":4: column 1 (t): time must increase: 0.1 after 0.1"),
             "{err}"
         );
     }

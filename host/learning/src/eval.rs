@@ -44,7 +44,7 @@ pub fn evaluate(
     let mut values = Vec::with_capacity(data.len());
     let mut injected = Vec::with_capacity(data.len());
     let mut confidence = Vec::with_capacity(data.len());
-    let proximity = model.infers_proximity();
+    let proximity = model.has_proximity_head();
     for (i, &object) in data.object.iter().enumerate() {
         let inferred = model.infer_embedded(data.features_of(i), &embeddings[object])?;
         let three = |v: &[usize]| [0, 1, 2].map(|k| v.get(k).copied().unwrap_or(NONE));

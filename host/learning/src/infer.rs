@@ -139,6 +139,11 @@ pub struct Inference {
 pub struct Seen {
     pub steps: [usize; 2],
     pub straight_pace: [f32; 2],
+    /// How many training demonstrations had an active proximity rule (models exported before
+    /// 0.10 do not say). A model that saw none has a proximity head that can only say `none`,
+    /// and it is not asked ([`RuleModel::infers_proximity`]).
+    #[serde(default)]
+    pub proximity_rules: Option<usize>,
 }
 
 impl Seen {
@@ -338,8 +343,17 @@ impl RuleModel {
         &self.family
     }
 
-    /// True when the model infers proximity rules (it has the proximity head).
+    /// True when the model infers proximity rules: it has the proximity head, and its training
+    /// demonstrations had proximity rules to learn from (or its metadata does not say). A head
+    /// trained on none (the general models: freeform parts have no crossings) would answer
+    /// `none` at full confidence whatever the part, which is not a finding.
     pub fn infers_proximity(&self) -> bool {
+        self.proximity && self.seen.and_then(|s| s.proximity_rules) != Some(0)
+    }
+
+    /// True when the model has the proximity head, learnt or not: what `knack eval` scores,
+    /// as the trainer does.
+    pub fn has_proximity_head(&self) -> bool {
         self.proximity
     }
 
@@ -374,12 +388,20 @@ impl RuleModel {
         }
         let mut warnings = noise.warnings();
         warnings.extend(pace_warning(&features, pace));
+        warnings.extend(part_warning(demo, cad));
         if let Some(seen) = &self.seen {
             warnings.extend(seen.unusual(&features));
         }
+        let mut inference = self.infer(&features, &cloud)?;
+        if !self.infers_proximity() {
+            let rules = inference.rules.len().min(2);
+            inference.rules.truncate(rules);
+            inference.confidence.truncate(rules);
+            inference.class_index.truncate(rules);
+        }
         Ok(Inference {
             warnings,
-            ..self.infer(&features, &cloud)?
+            ..inference
         })
     }
 
@@ -494,6 +516,55 @@ impl RuleModel {
     }
 }
 
+/// How far from a part's bounding box the middle of its demonstration may lie, beyond the
+/// part's own size: a spray gun stands off its surface by tenths of a metre.
+const PART_STANDOFF_M: f64 = 0.5;
+/// How many times larger than the other the part or the demonstration may be.
+const PART_SCALE: f64 = 20.0;
+
+/// A warning when the demonstration and its part cannot be in the same frame and units: the
+/// median sample lies farther from the part's bounding box than the part's size and
+/// [`PART_STANDOFF_M`], or one is [`PART_SCALE`] times the size of the other. The part's
+/// cloud and its skeleton's distances then say nothing of the demonstration.
+pub fn part_warning(demo: &[Sample], cad: &Mesh) -> Option<String> {
+    let (lo, hi) = bounds(cad.vertices.iter().copied())?;
+    let (demo_lo, demo_hi) = bounds(demo.iter().map(|s| s.position.map(f64::from).into()))?;
+    let size =
+        |lo: [f64; 3], hi: [f64; 3]| (0..3).map(|k| (hi[k] - lo[k]).powi(2)).sum::<f64>().sqrt();
+    let (part, travel) = (size(lo, hi), size(demo_lo, demo_hi));
+    let mut away: Vec<f64> = demo
+        .iter()
+        .map(|s| {
+            (0..3)
+                .map(|k| {
+                    let x = f64::from(s.position[k]);
+                    (lo[k] - x).max(x - hi[k]).max(0.0).powi(2)
+                })
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    away.sort_by(f64::total_cmp);
+    let median = away[away.len() / 2];
+    let apart = median > part.max(PART_STANDOFF_M);
+    let scaled = part > PART_SCALE * travel || travel > PART_SCALE * part;
+    (apart || scaled).then(|| format!(
+        "the demonstration (spanning {travel:.3} m) lies {median:.3} m from its part (spanning {part:.3} m) at the median sample: are the part and the demonstration in the same frame and units (--units)? The part's geometry may mislead the model"
+    ))
+}
+
+/// The smallest and largest coordinate along each axis; `None` for no points.
+fn bounds(points: impl Iterator<Item = [f64; 3]>) -> Option<([f64; 3], [f64; 3])> {
+    points.fold(None, |b, p| {
+        let (mut lo, mut hi) = b.unwrap_or((p, p));
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+        Some((lo, hi))
+    })
+}
+
 /// The proximity rule of class `class` (into [`PROXIMITY_CLASSES`]): the network's factor and
 /// threshold, clamped to their ranges; neutral for `none`.
 fn proximity_rule(class: usize, factor: f32, threshold: f32) -> Rule {
@@ -588,6 +659,7 @@ mod tests {
         let seen = Seen {
             steps: [100, 800],
             straight_pace: [0.1, 3.0],
+            proximity_rules: None,
         };
         for (n, pace) in [(100, 1.0), (51, 0.09), (1_599, 3.7)] {
             assert!(seen.unusual(&steps(n, pace)).is_empty(), "{n} {pace}");
