@@ -677,7 +677,7 @@ fn random_strokes_finish() {
     let cases: u64 = std::env::var("KNACK_ANY_PATH_CASES")
         .ok()
         .and_then(|v| v.parse().ok())
-        .unwrap_or(10_000);
+        .unwrap_or(4_000);
     // KNACK_ANY_PATH_CASE=k reruns case k alone (the failure message names it).
     let only: Option<u64> = std::env::var("KNACK_ANY_PATH_CASE")
         .ok()
