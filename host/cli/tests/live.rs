@@ -87,7 +87,10 @@ impl Setup {
         .expect("write");
         std::fs::write(
             dir.path().join("update.json"),
-            r#"{"rules":[{"kind":"orientation_offset","target":"straight","value":0.4}]}"#,
+            // Three times the nominal speed on straights: the runs that follow the path to its
+            // end take a third of the time.
+            r#"{"rules":[{"kind":"velocity_scale","target":"straight","value":3.0},
+                         {"kind":"orientation_offset","target":"straight","value":0.4}]}"#,
         )
         .expect("write");
         run(&[
