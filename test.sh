@@ -62,9 +62,7 @@ python_log=$(mktemp)
   if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime, scipy, mcap, mcap_ros2" 2>/dev/null; then
     python3 -m venv train/.venv
     train/.venv/bin/pip install -q --upgrade pip
-    # --no-compile: Python compiles what it imports when it first imports it, instead of pip
-    # byte-compiling all of torch beside the Rust build.
-    train/.venv/bin/pip install -q --no-compile -e train
+    train/.venv/bin/pip install -q -e train
   fi
 ) >"$python_log" 2>&1 &
 python_job=$!
