@@ -59,9 +59,6 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         ));
     }
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let increasing = |t: f64, before: f64| {
-        format!("column 1 (t): time must increase: {t} after {before} (only a row that repeats the one before it exactly may repeat its time)")
-    };
     let pieces = crate::text::read_pieces(&text, start, 2, |lines| {
         let mut rows: Vec<(u64, Sample)> = Vec::new();
         for (number, line) in lines {
@@ -91,12 +88,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
                 position,
                 orientation: Quat::new_unchecked(q / norm),
             };
-            match rows.last() {
-                Some((_, before)) if *before == sample => {}
-                Some((_, before)) if sample.t <= before.t => {
-                    return Err(invalid(increasing(sample.t, before.t)))
-                }
-                _ => rows.push((number, sample)),
+            if follows(rows.last().map(|(_, s)| s), &sample).map_err(invalid)? {
+                rows.push((number, sample));
             }
         }
         Ok(rows)
@@ -104,22 +97,27 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
     // The same across the pieces' seams.
     let mut out: Vec<Sample> = Vec::with_capacity(pieces.iter().map(Vec::len).sum());
     for (number, sample) in pieces.into_iter().flatten() {
-        match out.last() {
-            Some(before) if *before == sample => {}
-            Some(before) if sample.t <= before.t => {
-                return Err(FileError::invalid(
-                    file,
-                    number,
-                    increasing(sample.t, before.t),
-                ))
-            }
-            _ => out.push(sample),
+        if follows(out.last(), &sample).map_err(|e| FileError::invalid(file, number, e))? {
+            out.push(sample);
         }
     }
     if out.len() < 3 {
         return Err(FileError::unusable(file, "fewer than 3 samples"));
     }
     Ok(out)
+}
+
+/// Whether `sample` is kept after `before`: not when it repeats it exactly, an error when its
+/// time does not increase otherwise.
+fn follows(before: Option<&Sample>, sample: &Sample) -> Result<bool, String> {
+    match before {
+        Some(before) if before == sample => Ok(false),
+        Some(before) if sample.t <= before.t => Err(format!(
+            "column 1 (t): time must increase: {} after {} (only a row that repeats the one before it exactly may repeat its time)",
+            sample.t, before.t
+        )),
+        _ => Ok(true),
+    }
 }
 
 /// The first `N` fields of `line` as finite numbers; the first that is not is named by its
