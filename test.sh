@@ -77,10 +77,11 @@ cargo fmt --all -- --check
 export RUSTC_WORKSPACE_WRAPPER="$clippy_driver"
 export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
-stage "knack-core for thumbv7em-none-eabihf (default features, every feature; no std, no dev-deps) and the firmware, linted by clippy"
-cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked
+# The firmware is its own workspace and links knack-core with default features: clippy as the
+# compiler's wrapper there lints both (cargo caps lints, and so clippy, for registry crates).
+stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy"
 cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
-(cd firmware && cargo build --release --locked)
+(cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
 
 stage "build: every target of the workspace, release profile, linted by clippy"
 cargo test --workspace --all-targets --release --locked --no-run
@@ -90,6 +91,14 @@ cargo test --workspace --release --locked
 
 knack=target/release/knack
 test -x target/release/knack-controller
+
+# The demo runs in real time (about 35 s of motion, a few seconds of CPU): it runs beside the
+# fuzz build, and is checked after the trainer smoke.
+smoke=$(mktemp -d)
+trap 'if [ -n "${demo_job:-}" ]; then kill "$demo_job" 2>/dev/null || true; fi; rm -rf "$smoke" "$python_log"' EXIT
+stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay): started in the background"
+$knack demo --out "$smoke/demo" >"$smoke/demo.log" 2>&1 &
+demo_job=$!
 
 stage "fuzz: every reader and the wire decoders, 10,000 cases each (libFuzzer, coverage-guided; fuzz/run.sh)"
 fuzz/run.sh
@@ -102,8 +111,6 @@ if ! wait "$python_job"; then
 fi
 
 stage "trainer smoke: a few dozen samples, two epochs, ONNX export, run by tract through knack eval"
-smoke=$(mktemp -d)
-trap 'rm -rf "$smoke" "$python_log"' EXIT
 $knack generate --family lshape --count 48 --demos-per-object 4 --seed 5 --out "$smoke/data"
 train/.venv/bin/python -m knack_train.train --data "$smoke/data" --out "$smoke/model/smoke" --epochs 2 --threads 2
 $knack eval --model "$smoke/model/smoke.onnx" --data "$smoke/data" --split test > "$smoke/rust.json"
@@ -113,8 +120,11 @@ echo "smoke: 1 passed, 0 failed"
 stage "MaskPlanner / PaintNet import against scipy's Euler conversion (a reader knack did not write)"
 train/.venv/bin/python -m knack_train.check_maskplanner --knack "$knack"
 
-stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay)"
-$knack demo --out "$smoke/demo"
+stage "knack demo: waiting for it; its output"
+demo_status=0
+wait "$demo_job" || demo_status=$?
+cat "$smoke/demo.log"
+[ "$demo_status" -eq 0 ] || { echo "demo: knack demo failed (exit $demo_status)"; exit 1; }
 for f in demo_lshape.csv window_path.csv window_live.csv record.mcap transfer.png demonstration.png; do
   test -s "$smoke/demo/$f" || { echo "demo: $f missing"; exit 1; }
 done

@@ -12,7 +12,7 @@
 //!   commanded tilt, its overshoot when a turn reverses the lean, and the lag behind a
 //!   surface the tool axis follows.
 //!
-//! `random_strokes_finish` draws `KNACK_ANY_PATH_CASES` (default 10,000) seeded strokes; the
+//! `random_strokes_finish` draws `KNACK_ANY_PATH_CASES` (default 4,000) seeded strokes; the
 //! long run sets it to 1,000,000 (BENCHMARKS.md), optionally split by `KNACK_ANY_PATH_SHARD`.
 #![allow(
     clippy::unwrap_used,
