@@ -92,8 +92,9 @@ cargo test --workspace --release --locked
 knack=target/release/knack
 test -x target/release/knack-controller
 
-# The demo runs in real time (about 35 s of motion, a few seconds of CPU): it runs beside the
-# fuzz build, and is checked after the trainer smoke.
+# The demo runs in real time (about 35 s of motion, 3 s of CPU): it runs beside the fuzz build
+# and is checked after the trainer smoke. The wake-up jitter it prints is therefore taken beside
+# a build; BENCHMARKS.md has the live system's figures.
 smoke=$(mktemp -d)
 trap 'if [ -n "${demo_job:-}" ]; then kill "$demo_job" 2>/dev/null || true; fi; rm -rf "$smoke" "$python_log"' EXIT
 stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay): started in the background"
