@@ -106,8 +106,8 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
             ));
         }
     };
-    let pieces = text::read_pieces(&text, start, 2, |lines| {
-        let mut rows = Vec::new();
+    let pieces = text::read_pieces(&text, start, 2, |lines, count| {
+        let mut rows = Vec::with_capacity(count);
         for (number, line) in lines {
             if !line.trim_ascii().is_empty() {
                 let r = row(line, layout).map_err(|what| FileError::invalid(file, number, what))?;
@@ -116,7 +116,7 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
         }
         Ok(rows)
     })?;
-    let out = pieces.concat();
+    let out = text::joined(pieces);
     if out.is_empty() {
         return Err(FileError::unusable(file, "no waypoints"));
     }

@@ -39,7 +39,7 @@ const PARALLEL_BYTES: usize = 1 << 20;
 
 /// The lines of `text` from byte `start` on (whose first line is number `first`), cut at line
 /// boundaries into one piece per core and read on the cores at once: `read` turns a piece's
-/// lines into rows, or gives the piece's first error. The pieces come back in file order, each
+/// lines (and their count, to size its rows) into rows, or gives the piece's first error. The pieces come back in file order, each
 /// with its rows; the first error in file order is the one returned. What comes back does not
 /// depend on the number of cores.
 pub fn read_pieces<T, E, F>(
@@ -51,7 +51,7 @@ pub fn read_pieces<T, E, F>(
 where
     T: Send,
     E: Send,
-    F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>) -> Result<Vec<T>, E> + Sync,
+    F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>, usize) -> Result<Vec<T>, E> + Sync,
 {
     let body = text.get(start..).unwrap_or_default();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
@@ -71,21 +71,37 @@ where
                 memchr::memchr(b'\n', &body[guess..]).map_or(body.len(), |at| guess + at + 1)
             }
         };
-        cuts.push((&body[from..to], line));
-        line += memchr::memchr_iter(b'\n', &body[from..to]).count() as u64;
+        let lines = memchr::memchr_iter(b'\n', &body[from..to]).count();
+        cuts.push((&body[from..to], line, lines + 1));
+        line += lines as u64;
         from = to;
     }
     let read = &read;
     std::thread::scope(|scope| {
         let handles: Vec<_> = cuts
             .into_iter()
-            .map(|(piece, first)| scope.spawn(move || read(&mut lines_from(piece, first))))
+            .map(|(piece, first, lines)| {
+                scope.spawn(move || read(&mut lines_from(piece, first), lines))
+            })
             .collect();
         handles
             .into_iter()
             .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             .collect()
     })
+}
+
+/// The rows of the pieces [`read_pieces`] read, in order: the first piece's rows are moved, not
+/// copied (a file read on one core is one piece).
+pub fn joined<T>(pieces: Vec<Vec<T>>) -> Vec<T> {
+    let total = pieces.iter().map(Vec::len).sum::<usize>();
+    let mut pieces = pieces.into_iter();
+    let mut rows = pieces.next().unwrap_or_default();
+    rows.reserve(total - rows.len());
+    for piece in pieces {
+        rows.extend(piece);
+    }
+    rows
 }
 
 /// Rows formatted at once by [`write_pieces`]: enough to keep every core busy, few enough to

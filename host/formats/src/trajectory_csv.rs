@@ -59,8 +59,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         ));
     }
     let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let pieces = crate::text::read_pieces(&text, start, 2, |lines| {
-        let mut rows: Vec<(u64, Sample)> = Vec::new();
+    let pieces = crate::text::read_pieces(&text, start, 2, |lines, count| {
+        let mut rows: Vec<(u64, Sample)> = Vec::with_capacity(count);
         for (number, line) in lines {
             if line.trim_ascii().is_empty() {
                 continue;
