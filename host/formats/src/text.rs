@@ -387,7 +387,15 @@ pub fn quoted(text: &[u8]) -> String {
 /// Appends the shortest decimal text that reads back as `x` ("1", "0.25", "1e-7").
 pub fn push_f32(out: &mut Vec<u8>, x: f32) {
     let (text, len) = f32_text(x);
-    out.extend_from_slice(&text[..len]);
+    push_text(out, &text, len);
+}
+
+/// Appends the first `len` bytes of `text`: the whole array is copied (a fixed-size copy the
+/// compiler inlines, where a copy of `len` bytes is a call) and the rest cut off again.
+fn push_text(out: &mut Vec<u8>, text: &[u8; 24], len: usize) {
+    let end = out.len() + len.min(text.len());
+    out.extend_from_slice(text);
+    out.truncate(end);
 }
 
 /// The shortest decimal text that reads back as `x`, in a small array, and its length.
@@ -448,7 +456,7 @@ impl<const N: usize> Columns<N> {
             (*text, *len) = f32_text(x);
             *bits = x.to_bits();
         }
-        out.extend_from_slice(&text[..*len]);
+        push_text(out, text, *len);
     }
 }
 
@@ -471,9 +479,15 @@ pub fn push_seconds(out: &mut Vec<u8>, tick: u64, rate_hz: u32) {
     push_u64(out, n / unit);
     let fraction = n % unit;
     if fraction != 0 {
-        let digits = format!("{fraction:0width$}", width = k as usize);
+        // k digits: the fraction's own, after as many zeros as it lacks; then no trailing zero.
+        let mut b = itoa::Buffer::new();
+        let digits = b.format(fraction).as_bytes();
         out.push(b'.');
-        out.extend_from_slice(digits.trim_end_matches('0').as_bytes());
+        out.resize(out.len() + (k as usize).saturating_sub(digits.len()), b'0');
+        out.extend_from_slice(digits);
+        while out.last() == Some(&b'0') {
+            out.pop();
+        }
     }
 }
 
