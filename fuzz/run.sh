@@ -27,11 +27,13 @@ done
 
 # knack's crates, built with debug assertions and overflow checks as well: that gives them
 # artifacts of their own, so the instrumented build neither overwrites the test build's nor
-# rebuilds the dependencies they share.
+# rebuilds the dependencies they share. In 16 codegen units, not the release profile's one:
+# they are compiled on both cores (this build 62 s -> 43 s with its 100,000 cases).
 config=()
 for p in knack-core knack-formats knack-geometry knack-shm knack-live knack-learning knack-fuzz; do
   config+=(--config "profile.release.package.$p.debug-assertions=true"
-           --config "profile.release.package.$p.overflow-checks=true")
+           --config "profile.release.package.$p.overflow-checks=true"
+           --config "profile.release.package.$p.codegen-units=16")
 done
 RUSTC_WORKSPACE_WRAPPER="$PWD/fuzz/instrument.sh" \
   cargo build --release --quiet -p knack-fuzz --bins "${config[@]}"
