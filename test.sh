@@ -93,7 +93,7 @@ knack=target/release/knack
 test -x target/release/knack-controller
 
 # The demo runs in real time (about 35 s of motion, 3 s of CPU): it runs beside the fuzz build
-# and is checked after the trainer smoke. The wake-up jitter it prints is therefore taken beside
+# and is checked after the MaskPlanner import. The wake-up jitter it prints is therefore taken beside
 # a build; BENCHMARKS.md has the live system's figures.
 smoke=$(mktemp -d)
 trap 'if [ -n "${demo_job:-}" ]; then kill "$demo_job" 2>/dev/null || true; fi; rm -rf "$smoke" "$python_log"' EXIT

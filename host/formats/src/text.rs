@@ -39,9 +39,9 @@ const PARALLEL_BYTES: usize = 1 << 20;
 
 /// The lines of `text` from byte `start` on (whose first line is number `first`), cut at line
 /// boundaries into one piece per core and read on the cores at once: `read` turns a piece's
-/// lines (and their count, to size its rows) into rows, or gives the piece's first error. The pieces come back in file order, each
-/// with its rows; the first error in file order is the one returned. What comes back does not
-/// depend on the number of cores.
+/// lines (and their count, to size its rows) into rows, or gives the piece's first error. The
+/// pieces come back in file order, each with its rows; the first error in file order is the one
+/// returned. What comes back does not depend on the number of cores.
 pub fn read_pieces<T, E, F>(
     text: &[u8],
     start: usize,
