@@ -2,7 +2,8 @@
 //! per second, median of rounds, on every core the process may use (pin it, `taskset -c 1`,
 //! for one core).
 //!
-//! `csv_io [ROWS] [ROUNDS]` (default 2,000,000 rows, 5 rounds) prints a Markdown table. The
+//! `csv_io [ROWS] [ROUNDS] [OPERATIONS]` (default 2,000,000 rows, 5 rounds, every operation;
+//! or some of `path-write,path-read,trajectory-write,trajectory-read`) prints a Markdown table. The
 //! rows are a raster path as a planner writes it, and a trajectory as `knack simulate` writes
 //! it (a real run of the core over that path).
 
@@ -61,35 +62,55 @@ fn median(mut v: Vec<f64>) -> f64 {
     v[v.len() / 2]
 }
 
+/// The four operations, in the table's order.
+const OPERATIONS: [(&str, &str, &str); 4] = [
+    ("path-write", "path CSV", "write"),
+    ("path-read", "path CSV", "read"),
+    ("trajectory-write", "trajectory CSV", "write"),
+    ("trajectory-read", "trajectory CSV", "read"),
+];
+
 fn main() -> Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let rows: usize = args.get(1).map_or(Ok(2_000_000), |s| s.parse())?;
     let rounds: usize = args.get(2).map_or(Ok(5), |s| s.parse())?;
+    let only: Vec<&str> = args.get(3).map_or(vec![], |s| s.split(',').collect());
+    if let Some(bad) = only
+        .iter()
+        .find(|o| !OPERATIONS.iter().any(|(n, ..)| n == *o))
+    {
+        anyhow::bail!("unknown operation {bad}: use path-write, path-read, trajectory-write or trajectory-read");
+    }
+    let timed = |k: usize| only.is_empty() || only.contains(&OPERATIONS[k].0);
     let dir = std::env::temp_dir().join(format!("knack-csv-io-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
     let (path_file, traj_file) = (dir.join("path.csv"), dir.join("traj.csv"));
     let waypoints = raster(rows);
     let samples = trajectory(rows);
-    let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
-    for _ in 0..rounds {
-        let t = Instant::now();
-        output::write_to(&path_file, |w| path_csv::write_tagged(w, &waypoints))?;
-        times[0].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let back = read_path_csv(&path_file)?;
-        times[1].push(t.elapsed().as_secs_f64());
-        assert_eq!(back.len(), rows);
-        let t = Instant::now();
+    let write_path = || output::write_to(&path_file, |w| path_csv::write_tagged(w, &waypoints));
+    let write_trajectory = || {
         output::write_to(&traj_file, |w| {
             let mut csv = TrajectoryWriter::new(w, 1000, 1, false)?;
             samples.iter().try_for_each(|r| csv.row(r))?;
             csv.finish().map(drop)
-        })?;
-        times[2].push(t.elapsed().as_secs_f64());
-        let t = Instant::now();
-        let back = read_trajectory_csv(&traj_file)?;
-        times[3].push(t.elapsed().as_secs_f64());
-        assert_eq!(back.len(), rows);
+        })
+    };
+    // Both files exist before the rounds, so a read is timed alone when asked.
+    write_path()?;
+    write_trajectory()?;
+    let mut times = [Vec::new(), Vec::new(), Vec::new(), Vec::new()];
+    for _ in 0..rounds {
+        for (k, time) in times.iter_mut().enumerate().filter(|(k, _)| timed(*k)) {
+            let t = Instant::now();
+            let read = match k {
+                0 => write_path().map(|()| rows)?,
+                1 => read_path_csv(&path_file)?.len(),
+                2 => write_trajectory().map(|()| rows)?,
+                _ => read_trajectory_csv(&traj_file)?.len(),
+            };
+            time.push(t.elapsed().as_secs_f64());
+            assert_eq!(read, rows);
+        }
     }
     let bytes = [
         std::fs::metadata(&path_file)?.len(),
@@ -101,15 +122,10 @@ fn main() -> Result<()> {
     println!();
     println!("| file | operation | time | rows/s | MB/s |");
     println!("| --- | --- | --- | --- | --- |");
-    for (k, (file, op)) in [
-        ("path CSV", "write"),
-        ("path CSV", "read"),
-        ("trajectory CSV", "write"),
-        ("trajectory CSV", "read"),
-    ]
-    .into_iter()
-    .enumerate()
-    {
+    for (k, (_, file, op)) in OPERATIONS.into_iter().enumerate() {
+        if !timed(k) {
+            continue;
+        }
         let t = median(times[k].clone());
         println!(
             "| {file} | {op} | {t:.3} s | {:.2} M | {:.0} |",

@@ -83,18 +83,14 @@ impl PlannedWaypoint {
 
 /// Reads a path CSV. A missing `segment` column gives `None` classes.
 pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
-    let text = text::read_regular(file)?;
-    let header = text::lines_of(&text).next().map_or(&[][..], |(_, l)| l);
-    let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let names: Vec<&[u8]> = fields(header, b',').collect();
-    let layout = match Layout::of(&names) {
-        Some(layout) => layout,
-        None => {
+    let header = |header: &[u8]| {
+        let names: Vec<&[u8]> = fields(header, b',').collect();
+        Layout::of(&names).ok_or_else(|| {
             let found: Vec<String> = names
                 .iter()
                 .map(|n| String::from_utf8_lossy(n).into_owned())
                 .collect();
-            return Err(FileError::invalid(
+            FileError::invalid(
                 file,
                 1,
                 format!(
@@ -103,10 +99,10 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
                     DISTANCE_COLUMNS.join(","),
                     text::quoted(found.join(",").as_bytes()).trim_matches('"')
                 ),
-            ));
-        }
+            )
+        })
     };
-    let pieces = text::read_pieces(&text, start, 2, |lines, count| {
+    let out = text::read_rows(file, header, |&layout, lines, count| {
         let mut rows = Vec::with_capacity(count);
         for (number, line) in lines {
             if !line.trim_ascii().is_empty() {
@@ -116,7 +112,6 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
         }
         Ok(rows)
     })?;
-    let out = text::joined(pieces);
     if out.is_empty() {
         return Err(FileError::unusable(file, "no waypoints"));
     }

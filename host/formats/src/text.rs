@@ -37,37 +37,92 @@ fn lines_from(text: &[u8], first: u64) -> impl Iterator<Item = (u64, &[u8])> {
 /// Texts smaller than this are read on one thread.
 const PARALLEL_BYTES: usize = 1 << 20;
 
-/// The lines of `text` from byte `start` on (whose first line is number `first`), cut at line
-/// boundaries into one piece per core and read on the cores at once: `read` turns a piece's
-/// lines (and their count, to size its rows) into rows, or gives the piece's first error. The
-/// pieces come back in file order, each with its rows; the first error in file order is the one
-/// returned. What comes back does not depend on the number of cores.
-pub fn read_pieces<T, E, F>(
-    text: &[u8],
-    start: usize,
-    first: u64,
+/// The cores a reader or writer spreads its pieces over (at most 8).
+fn cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(8))
+}
+
+/// Reads a regular file's rows a chunk at a time into a buffer that is reused, so the text is
+/// never held whole: `header` reads the first line (a byte-order mark before it skipped), and
+/// `read` turns the lines after it into rows, given what `header` read, as in [`read_into`], a
+/// chunk of whole lines at a time. The rows come back in file order; the first error in file
+/// order is the one returned. What comes back does not depend on the number of cores.
+pub fn read_rows<H, T, F>(
+    file: &std::path::Path,
+    header: impl FnOnce(&[u8]) -> Result<H, crate::FileError>,
     read: F,
-) -> Result<Vec<Vec<T>>, E>
+) -> Result<Vec<T>, crate::FileError>
+where
+    H: Sync,
+    T: Send,
+    F: Fn(&H, &mut dyn Iterator<Item = (u64, &[u8])>, usize) -> Result<Vec<T>, crate::FileError>
+        + Sync,
+{
+    let mut f = crate::open_regular(file)?;
+    let chunk = PARALLEL_BYTES * cores();
+    let mut text = Vec::with_capacity(chunk);
+    let mut ended = fill(&mut f, &mut text, chunk).map_err(|e| crate::FileError::io(file, e))?;
+    // The header: the first line, read further while it has no end.
+    let mut first_end = memchr::memchr(b'\n', &text);
+    while first_end.is_none() && !ended {
+        let more = text.len() + chunk;
+        ended = fill(&mut f, &mut text, more).map_err(|e| crate::FileError::io(file, e))?;
+        first_end = memchr::memchr(b'\n', &text);
+    }
+    let header = header(lines_of(&text).next().map_or(&[][..], |(_, l)| l))?;
+    let read = |lines: &mut dyn Iterator<Item = (u64, &[u8])>, count| read(&header, lines, count);
+    let mut start = first_end.map_or(text.len(), |at| at + 1);
+    let mut line = 2;
+    let mut rows = Vec::new();
+    loop {
+        // The whole lines held; all of what is left once the file has ended.
+        let whole = match ended {
+            true => text.len(),
+            false => memchr::memrchr(b'\n', &text[start..]).map_or(start, |at| start + at + 1),
+        };
+        if whole > start {
+            line += read_into(&text[start..whole], line, &read, &mut rows)?;
+        }
+        if ended {
+            return Ok(rows);
+        }
+        text.drain(..whole);
+        start = 0;
+        let more = (text.len() + PARALLEL_BYTES).max(chunk);
+        ended = fill(&mut f, &mut text, more).map_err(|e| crate::FileError::io(file, e))?;
+    }
+}
+
+/// Reads from `f` until `text` holds `len` bytes or the file ends; whether it ended.
+fn fill(f: &mut std::fs::File, text: &mut Vec<u8>, len: usize) -> std::io::Result<bool> {
+    let want = len.saturating_sub(text.len()) as u64;
+    let got = std::io::Read::read_to_end(&mut std::io::Read::take(&mut *f, want), text)?;
+    Ok((got as u64) < want)
+}
+
+/// The lines of `body` (whose first line is number `first`), cut at line boundaries into one
+/// piece per core and read on the cores at once: `read` turns a piece's lines (and their count,
+/// to size its rows) into rows, or gives the piece's first error. The rows are appended to
+/// `rows` in file order; the first error in file order is the one returned. Gives the number of
+/// line ends in `body`.
+fn read_into<T, E, F>(body: &[u8], first: u64, read: &F, rows: &mut Vec<T>) -> Result<u64, E>
 where
     T: Send,
     E: Send,
     F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>, usize) -> Result<Vec<T>, E> + Sync,
 {
-    let body = text.get(start..).unwrap_or_default();
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
-    let pieces = if body.len() < PARALLEL_BYTES {
-        1
-    } else {
-        cores
+    let count = match body.len() < PARALLEL_BYTES {
+        true => 1,
+        false => cores(),
     };
-    // Each piece: its bytes and the number of its first line.
-    let mut cuts = Vec::with_capacity(pieces);
+    // Each piece: its bytes, the number of its first line, its line count.
+    let mut cuts = Vec::with_capacity(count);
     let (mut from, mut line) = (0, first);
-    for k in 1..=pieces {
-        let to = match k == pieces {
+    for k in 1..=count {
+        let to = match k == count {
             true => body.len(),
             false => {
-                let guess = (body.len() * k / pieces).max(from);
+                let guess = (body.len() * k / count).max(from);
                 memchr::memchr(b'\n', &body[guess..]).map_or(body.len(), |at| guess + at + 1)
             }
         };
@@ -76,41 +131,100 @@ where
         line += lines as u64;
         from = to;
     }
-    let read = &read;
-    std::thread::scope(|scope| {
-        let handles: Vec<_> = cuts
-            .into_iter()
-            .map(|(piece, first, lines)| {
-                scope.spawn(move || read(&mut lines_from(piece, first), lines))
-            })
+    let Some((own, others)) = cuts.split_first() else {
+        return Ok(0);
+    };
+    let read_cut =
+        |&(piece, first, lines): &(&[u8], u64, usize)| read(&mut lines_from(piece, first), lines);
+    let read_cut = &read_cut;
+    let pieces: Vec<Result<Vec<T>, E>> = std::thread::scope(|scope| {
+        // The first piece on this thread, the others on their own.
+        let handles: Vec<_> = others
+            .iter()
+            .map(|cut| scope.spawn(move || read_cut(cut)))
             .collect();
-        handles
-            .into_iter()
-            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+        let mine = read_cut(own);
+        std::iter::once(mine)
+            .chain(
+                handles
+                    .into_iter()
+                    .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
+            )
             .collect()
-    })
-}
-
-/// The rows of the pieces [`read_pieces`] read, in order: the first piece's rows are moved, not
-/// copied (a file read on one core is one piece).
-pub fn joined<T>(pieces: Vec<Vec<T>>) -> Vec<T> {
-    let total = pieces.iter().map(Vec::len).sum::<usize>();
-    let mut pieces = pieces.into_iter();
-    let mut rows = pieces.next().unwrap_or_default();
-    rows.reserve(total - rows.len());
+    });
     for piece in pieces {
-        rows.extend(piece);
+        rows.extend(piece?);
     }
-    rows
+    Ok(line - first)
 }
 
-/// Rows formatted at once by [`write_pieces`]: enough to keep every core busy, few enough to
-/// keep the formatted text small.
+/// Rows formatted at once by [`Formatter::write`], split between the cores: enough to keep
+/// every core busy, few enough to keep the formatted text small.
 pub const BLOCK: usize = 1 << 16;
 
-/// Formats `items` with `format` (a whole piece at a time, into a buffer) on every core, a
-/// block at a time, and writes the text in order. The bytes do not depend on the number of
-/// cores as long as `format` of a piece equals `format` of its parts one after the other.
+/// Formats rows on every core, a block at a time, into text buffers kept from block to block
+/// (and call to call), and writes the text in order.
+#[derive(Default)]
+pub struct Formatter {
+    texts: Vec<Vec<u8>>,
+}
+
+impl Formatter {
+    /// Formats `items` with `format` (a piece at a time, into a buffer) and writes them. The
+    /// bytes do not depend on the number of cores as long as `format` of a piece equals
+    /// `format` of its parts one after the other.
+    pub fn write<T, F>(
+        &mut self,
+        out: &mut dyn std::io::Write,
+        items: &[T],
+        format: F,
+    ) -> std::io::Result<()>
+    where
+        T: Sync,
+        F: Fn(&[T], &mut Vec<u8>) + Sync,
+    {
+        let cores = cores();
+        self.texts.resize_with(cores, Vec::new);
+        let format = &format;
+        for block in items.chunks(BLOCK) {
+            let pieces = block.chunks(block.len().div_ceil(cores));
+            // Each buffer is moved to the thread that fills it: buffers side by side in
+            // `texts` share a cache line, which two cores writing their lengths would fight over.
+            let mut texts = pieces.zip(self.texts.iter_mut().map(std::mem::take));
+            let Some((mine, mut text)) = texts.next() else {
+                continue;
+            };
+            let filled: Vec<Vec<u8>> = std::thread::scope(|scope| {
+                // The first piece on this thread, the others on their own.
+                let handles: Vec<_> = texts
+                    .map(|(piece, mut text)| {
+                        scope.spawn(move || {
+                            text.clear();
+                            format(piece, &mut text);
+                            text
+                        })
+                    })
+                    .collect();
+                text.clear();
+                format(mine, &mut text);
+                std::iter::once(text)
+                    .chain(
+                        handles
+                            .into_iter()
+                            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
+                    )
+                    .collect()
+            });
+            for (slot, text) in self.texts.iter_mut().zip(filled) {
+                out.write_all(&text)?;
+                *slot = text;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// [`Formatter::write`] with buffers of its own.
 pub fn write_pieces<T, F>(
     out: &mut dyn std::io::Write,
     items: &[T],
@@ -120,36 +234,7 @@ where
     T: Sync,
     F: Fn(&[T], &mut Vec<u8>) + Sync,
 {
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get().min(8));
-    let format = &format;
-    for block in items.chunks(BLOCK * cores) {
-        if cores == 1 || block.len() < 4096 {
-            let mut text = Vec::with_capacity(block.len() * 64);
-            format(block, &mut text);
-            out.write_all(&text)?;
-            continue;
-        }
-        let texts: Vec<Vec<u8>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = block
-                .chunks(block.len().div_ceil(cores))
-                .map(|piece| {
-                    scope.spawn(move || {
-                        let mut text = Vec::with_capacity(piece.len() * 64);
-                        format(piece, &mut text);
-                        text
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
-        });
-        for text in &texts {
-            out.write_all(text)?;
-        }
-    }
-    Ok(())
+    Formatter::default().write(out, items, format)
 }
 
 /// A whole regular file in memory (see [`crate::open_regular`]).
@@ -244,27 +329,19 @@ fn decimal_prefix(text: &[u8]) -> Option<(f64, usize)> {
         Some(b'+') => (false, 1),
         _ => (false, 0),
     };
-    let (mut mantissa, mut digits, mut exponent) = (0u64, 0u32, 0i32);
-    let mut point = None;
-    while let Some(&c) = text.get(i) {
-        let d = c.wrapping_sub(b'0');
-        if d < 10 {
-            // 19 digits always fit a u64; longer numbers take the exact path.
-            mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
-            digits += 1;
-        } else if c == b'.' && point.is_none() {
-            point = Some(digits);
-        } else {
-            break;
-        }
+    // 19 digits always fit a u64; longer numbers take the exact path.
+    let mut mantissa = 0u64;
+    let whole = digits_at(text, &mut i, &mut mantissa);
+    let mut fraction = 0;
+    if text.get(i) == Some(&b'.') {
         i += 1;
+        fraction = digits_at(text, &mut i, &mut mantissa);
     }
+    let digits = whole.saturating_add(fraction);
     if digits == 0 || digits > 19 {
         return None;
     }
-    if let Some(p) = point {
-        exponent = p as i32 - digits as i32;
-    }
+    let mut exponent = -(fraction as i32);
     if let Some(b'e' | b'E') = text.get(i) {
         let mut j = i + 1;
         let sign = match text.get(j) {
@@ -301,6 +378,41 @@ fn decimal_prefix(text: &[u8]) -> Option<(f64, usize)> {
         mantissa as f64 / power
     };
     Some((if negative { -value } else { value }, i))
+}
+
+/// Steps `i` past the digits of `text` from `i` on, folding them into `mantissa` (wrapping: the
+/// caller counts the digits); gives their count.
+fn digits_at(text: &[u8], i: &mut usize, mantissa: &mut u64) -> u32 {
+    let start = *i;
+    // Eight at a time while they come in a row (a fraction's, mostly).
+    while let Some(eight) = text.get(*i..*i + 8).and_then(eight_digits) {
+        *mantissa = mantissa.wrapping_mul(100_000_000).wrapping_add(eight);
+        *i += 8;
+    }
+    while let Some(d) = text
+        .get(*i)
+        .map(|c| c.wrapping_sub(b'0'))
+        .filter(|d| *d < 10)
+    {
+        *mantissa = mantissa.wrapping_mul(10).wrapping_add(u64::from(d));
+        *i += 1;
+    }
+    (*i - start).min(u32::MAX as usize) as u32
+}
+
+/// Eight ASCII digits as their number, or `None` if any byte is not a digit: one word's
+/// arithmetic (the technique of `fast_float`).
+fn eight_digits(bytes: &[u8]) -> Option<u64> {
+    let word = u64::from_le_bytes(bytes.try_into().ok()?);
+    let low = word.wrapping_sub(0x3030_3030_3030_3030);
+    if (word.wrapping_add(0x4646_4646_4646_4646) | low) & 0x8080_8080_8080_8080 != 0 {
+        return None;
+    }
+    let pairs = low.wrapping_mul(10).wrapping_add(low >> 8);
+    let mask = 0x0000_00ff_0000_00ff;
+    let high = (pairs & mask).wrapping_mul(100 + (1_000_000 << 32));
+    let low = ((pairs >> 16) & mask).wrapping_mul(1 + (10_000 << 32));
+    Some(high.wrapping_add(low) >> 32)
 }
 
 /// The cells of a row, read field by field from the left. Numbers in plain decimal are parsed as the scan
@@ -499,6 +611,56 @@ pub fn push_u64(out: &mut Vec<u8>, n: u64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_read_in_chunks_gives_the_lines_of_the_whole_text() {
+        // Invariant: `read_rows` hands over every line after the header, numbered, exactly as
+        // `lines_of` splits the whole text: for lines that cross chunk boundaries, a header and
+        // a line longer than a chunk, `\r\n` endings, blank lines, a byte-order mark and a
+        // last line without an end.
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |n: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % n
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("rows.csv");
+        for case in 0..4 {
+            let mut text = match case % 2 {
+                0 => b"\xef\xbb\xbfhead\r\n".to_vec(),
+                _ => [vec![b'h'; 3 << 20], b"\n".to_vec()].concat(),
+            };
+            while text.len() < 7 << 20 {
+                let len = match next(200) {
+                    0 => 3 << 20,
+                    1 => 0,
+                    _ => next(120) as usize,
+                };
+                text.extend((0..len).map(|i| b'a' + (i % 26) as u8));
+                text.extend_from_slice(if next(3) == 0 { b"\r\n" } else { b"\n" });
+            }
+            if case >= 2 {
+                text.extend_from_slice(b"last,without,an,end");
+            }
+            std::fs::write(&file, &text).unwrap();
+            let mut header = Vec::new();
+            let rows = read_rows(
+                &file,
+                |h| {
+                    header = h.to_vec();
+                    Ok(())
+                },
+                |(), lines, _| Ok(lines.map(|(n, l)| (n, l.to_vec())).collect()),
+            )
+            .unwrap();
+            let whole: Vec<(u64, Vec<u8>)> =
+                lines_of(&text).map(|(n, l)| (n, l.to_vec())).collect();
+            assert_eq!(header, whole[0].1, "case {case}");
+            assert_eq!(rows, whole[1..], "case {case}");
+        }
+    }
 
     #[test]
     fn numbers_read_back_to_the_same_bits() {

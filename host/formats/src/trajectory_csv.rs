@@ -34,15 +34,14 @@ pub struct Sample {
 /// repeats the one before it exactly (time and pose, as some loggers write while nothing
 /// moves) says nothing new and is dropped; a repeated time with another pose is an error.
 pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
-    let text = crate::text::read_regular(file)?;
-    let header = crate::text::lines_of(&text)
-        .next()
-        .map_or(&[][..], |(_, l)| l);
-    if fields(header, b',')
-        .take(DEMONSTRATION_COLUMNS.len())
-        .ne(DEMONSTRATION_COLUMNS.iter().map(|c| c.as_bytes()))
-    {
-        return Err(FileError::invalid(
+    let header = |header: &[u8]| {
+        if fields(header, b',')
+            .take(DEMONSTRATION_COLUMNS.len())
+            .eq(DEMONSTRATION_COLUMNS.iter().map(|c| c.as_bytes()))
+        {
+            return Ok(());
+        }
+        Err(FileError::invalid(
             file,
             1,
             match header.trim_ascii() {
@@ -56,10 +55,9 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
                     crate::text::quoted(found)
                 ),
             },
-        ));
-    }
-    let start = memchr::memchr(b'\n', &text).map_or(text.len(), |at| at + 1);
-    let pieces = crate::text::read_pieces(&text, start, 2, |lines, count| {
+        ))
+    };
+    let rows = crate::text::read_rows(file, header, |(), lines, count| {
         let mut rows: Vec<(u64, Sample)> = Vec::with_capacity(count);
         for (number, line) in lines {
             if line.trim_ascii().is_empty() {
@@ -94,9 +92,9 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
         }
         Ok(rows)
     })?;
-    // The same across the pieces' seams.
-    let mut out: Vec<Sample> = Vec::with_capacity(pieces.iter().map(Vec::len).sum());
-    for (number, sample) in pieces.into_iter().flatten() {
+    // The same across the seams of the pieces read on different cores.
+    let mut out: Vec<Sample> = Vec::with_capacity(rows.len());
+    for (number, sample) in rows {
         if follows(out.last(), &sample).map_err(|e| FileError::invalid(file, number, e))? {
             out.push(sample);
         }
@@ -194,6 +192,7 @@ pub struct TrajectoryWriter<W: Write> {
     seen: u64,
     pending: Option<Row>,
     block: Vec<Row>,
+    formatter: crate::text::Formatter,
 }
 
 impl<W: Write> TrajectoryWriter<W> {
@@ -214,6 +213,7 @@ impl<W: Write> TrajectoryWriter<W> {
             seen: 0,
             pending: None,
             block: Vec::with_capacity(crate::text::BLOCK),
+            formatter: crate::text::Formatter::default(),
         })
     }
 
@@ -235,7 +235,8 @@ impl<W: Write> TrajectoryWriter<W> {
 
     fn flush_block(&mut self) -> std::io::Result<()> {
         let (rate, distances) = (self.rate_hz, self.distances);
-        crate::text::write_pieces(&mut self.out, &self.block, |piece, out| {
+        let (out, block) = (&mut self.out, &self.block);
+        self.formatter.write(out, block, |piece, out| {
             let (mut columns, mut near) = (Columns::<12>::default(), Columns::<2>::default());
             for r in piece {
                 push_row(&mut columns, out, r, rate);
