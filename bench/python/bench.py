@@ -9,7 +9,9 @@ then runs simulate.py and segment.py (both --eigen choices) as separate processe
 is the median over the runs of what the program prints, plus the process's wall time seen from
 outside (interpreter start and imports included). With --knack, each run is followed by the
 matching knack command on the same input (``knack simulate`` with an empty rules file,
-``knack segment``), timed the same way, so both sides see the same machine load.
+``segment_pipeline`` beside the knack binary, which runs ``knack segment``'s library calls on a
+path longer than ``knack segment`` takes), timed the same way, so both sides see the same
+machine load.
 """
 
 import argparse
@@ -101,10 +103,12 @@ def main() -> int:
             rows.append(r)
             print(f"segment --eigen {eigen} run {i + 1}: " + ", ".join(f"{k} {v:.3f} s" for k, v in r.items()), flush=True)
             if args.knack and eigen == "eigvalsh":
-                kwall, _ = run([args.knack, "segment", "--path", window,
-                                "--out", os.path.join(args.data, "knack_window_seg.csv")])
-                knack_seg.append(kwall)
-                print(f"knack segment run {i + 1}: process {kwall:.3f} s", flush=True)
+                # knack segment refuses a path longer than the controller holds (16,384
+                # waypoints); segment_pipeline, built beside it, runs its library calls.
+                pipeline = os.path.join(os.path.dirname(args.knack), "segment_pipeline")
+                kwall, kerr = run([pipeline, window, os.path.join(args.data, "knack_window_seg.csv"), "1"])
+                knack_seg.append((seconds(kerr, "whole (main)"), kwall))
+                print(f"knack segment_pipeline run {i + 1}: main {knack_seg[-1][0]:.3f} s, process {kwall:.3f} s", flush=True)
         m = {k: med(r[k] for r in rows) for k in rows[0]}
         print(
             f"segment --eigen {eigen} median over {args.runs}: {n} points; main {m['whole (main)']:.3f} s = "
@@ -113,8 +117,9 @@ def main() -> int:
             flush=True,
         )
     if knack_seg:
-        k = med(knack_seg)
-        print(f"knack segment median over {args.runs}: process {k:.3f} s = {n / k / 1e6:.3f} M points/s", flush=True)
+        main_s, process = med(k for k, _ in knack_seg), med(w for _, w in knack_seg)
+        print(f"knack segment_pipeline median over {args.runs}: main {main_s:.3f} s = {n / main_s / 1e6:.3f} M points/s; "
+              f"process {process:.3f} s = {n / process / 1e6:.3f} M points/s", flush=True)
     return 0
 
 

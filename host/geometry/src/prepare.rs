@@ -269,14 +269,15 @@ fn millimetre_evidence(planned: &[PlannedWaypoint]) -> Option<PrepareError> {
 }
 
 /// The waypoints the core would take, in order, duplicates dropped; the first refused named.
+/// Compacted in place: a kept waypoint moves down over the dropped ones before it.
 fn checked(
-    planned: Vec<PlannedWaypoint>,
+    mut planned: Vec<PlannedWaypoint>,
 ) -> Result<(Vec<PlannedWaypoint>, Option<Notice>), PrepareError> {
-    let mut kept: Vec<PlannedWaypoint> = Vec::with_capacity(planned.len());
+    let mut kept: usize = 0;
     let mut duplicates: Option<Notice> = None;
-    for (index, w) in planned.into_iter().enumerate() {
-        let w = validated(w, index)?;
-        match kept.last() {
+    for index in 0..planned.len() {
+        let w = validated(planned[index], index)?;
+        match kept.checked_sub(1).map(|last| planned[last]) {
             Some(prev) if prev.stroke > w.stroke => {
                 let previous = prev.stroke;
                 return Err(PrepareError::StrokeOrder {
@@ -300,10 +301,14 @@ fn checked(
                     },
                 });
             }
-            _ => kept.push(w),
+            _ => {
+                planned[kept] = w;
+                kept += 1;
+            }
         }
     }
-    Ok((kept, duplicates))
+    planned.truncate(kept);
+    Ok((planned, duplicates))
 }
 
 /// One waypoint checked as the core checks it, its quaternion renormalised.
