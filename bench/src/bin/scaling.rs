@@ -196,7 +196,9 @@ fn write_untagged(file: &Path, waypoints: &[Waypoint]) -> Result<()> {
 
 fn cases(dir: &Path, scale: u64, maker: &Path) -> Result<Vec<Case>> {
     let mut cases = Vec::new();
-    for points in [200_000u64, 600_000, 2_000_000].map(|p| p / scale) {
+    // Up to the controller's path capacity (16,384 waypoints): `knack segment` refuses longer
+    // paths, as `knack simulate` does; `segment_pipeline` times its library calls on longer ones.
+    for points in [1_600u64, 4_000, 16_000].map(|p| p / scale) {
         let file = dir.join(format!("raster-{points}.csv"));
         write_untagged(&file, &raster(points as usize, 1))?;
         cases.push(Case {

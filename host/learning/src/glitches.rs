@@ -68,29 +68,40 @@ impl Jump {
 /// them, and which lie [`GLITCH_DEVIATIONS`] deviations off the line between their neighbours.
 /// The first and last three samples are not judged.
 pub fn glitches(samples: &[Sample], sigma: f64) -> Vec<Glitch> {
-    let p: Vec<Vector3<f64>> = samples.iter().map(|s| s.position.cast()).collect();
-    let steps: Vec<f64> = p.windows(2).map(|w| (w[1] - w[0]).norm()).collect();
-    (3..p.len().saturating_sub(3))
-        .filter_map(|i| {
-            let mut around = [steps[i - 3], steps[i - 2], steps[i + 1], steps[i + 2]];
-            around.sort_by(f64::total_cmp);
-            let usual = 0.5 * (around[1] + around[2]);
-            if steps[i - 1].min(steps[i]) <= GLITCH_STEPS * usual {
-                return None;
-            }
-            let (t0, t, t1) = (samples[i - 1].t, samples[i].t, samples[i + 1].t);
-            let f = (t - t0) / (t1 - t0);
-            let offset = (p[i] - p[i - 1] - (p[i + 1] - p[i - 1]) * f).norm();
-            // The interpolation's error has deviation σ·√(1 + (1 − f)² + f²) per axis; its
-            // length, 3-D, rarely exceeds a few of those.
-            let deviation = sigma * (1.0 + (1.0 - f).powi(2) + f * f).sqrt();
-            (offset > GLITCH_DEVIATIONS * deviation).then_some(Glitch {
+    let p = |i: usize| -> Vector3<f64> { samples[i].position.cast() };
+    let step = |i: usize| (p(i + 1) - p(i)).norm();
+    let mut found = Vec::new();
+    if samples.len() < 7 {
+        return found;
+    }
+    // The six steps around sample i, from step i − 3 to step i + 2, slid along.
+    let mut steps: [f64; 6] = std::array::from_fn(step);
+    for i in 3..samples.len() - 3 {
+        if i > 3 {
+            steps.rotate_left(1);
+            steps[5] = step(i + 2);
+        }
+        let mut around = [steps[0], steps[1], steps[4], steps[5]];
+        around.sort_by(f64::total_cmp);
+        let usual = 0.5 * (around[1] + around[2]);
+        if steps[2].min(steps[3]) <= GLITCH_STEPS * usual {
+            continue;
+        }
+        let (t0, t, t1) = (samples[i - 1].t, samples[i].t, samples[i + 1].t);
+        let f = (t - t0) / (t1 - t0);
+        let offset = (p(i) - p(i - 1) - (p(i + 1) - p(i - 1)) * f).norm();
+        // The interpolation's error has deviation σ·√(1 + (1 − f)² + f²) per axis; its
+        // length, 3-D, rarely exceeds a few of those.
+        let deviation = sigma * (1.0 + (1.0 - f).powi(2) + f * f).sqrt();
+        if offset > GLITCH_DEVIATIONS * deviation {
+            found.push(Glitch {
                 index: i,
                 t,
                 offset,
-            })
-        })
-        .collect()
+            });
+        }
+    }
+    found
 }
 
 /// `samples` without the samples at `dropped` (their indices, increasing).
