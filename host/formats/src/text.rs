@@ -131,31 +131,32 @@ where
         line += lines as u64;
         from = to;
     }
-    let Some((own, others)) = cuts.split_first() else {
-        return Ok(0);
+    let pieces = on_the_cores(cuts, &|(piece, first, lines): (&[u8], u64, usize)| {
+        read(&mut lines_from(piece, first), lines)
+    });
+    for piece in pieces {
+        rows.extend(piece?);
+    }
+    Ok(line - first)
+}
+
+/// `work` done on each of `items` at once, the first on this thread and each other on a thread
+/// of its own; the results in the items' order.
+fn on_the_cores<I: Send, R: Send>(items: Vec<I>, work: &(impl Fn(I) -> R + Sync)) -> Vec<R> {
+    let mut items = items.into_iter();
+    let Some(mine) = items.next() else {
+        return Vec::new();
     };
-    let read_cut =
-        |&(piece, first, lines): &(&[u8], u64, usize)| read(&mut lines_from(piece, first), lines);
-    let read_cut = &read_cut;
-    let pieces: Vec<Result<Vec<T>, E>> = std::thread::scope(|scope| {
-        // The first piece on this thread, the others on their own.
-        let handles: Vec<_> = others
-            .iter()
-            .map(|cut| scope.spawn(move || read_cut(cut)))
-            .collect();
-        let mine = read_cut(own);
-        std::iter::once(mine)
+    std::thread::scope(|scope| {
+        let handles: Vec<_> = items.map(|item| scope.spawn(move || work(item))).collect();
+        std::iter::once(work(mine))
             .chain(
                 handles
                     .into_iter()
                     .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
             )
             .collect()
-    });
-    for piece in pieces {
-        rows.extend(piece?);
-    }
-    Ok(line - first)
+    })
 }
 
 /// Rows formatted at once by [`Formatter::write`], split between the cores: enough to keep
@@ -190,30 +191,13 @@ impl Formatter {
             let pieces = block.chunks(block.len().div_ceil(cores));
             // Each buffer is moved to the thread that fills it: buffers side by side in
             // `texts` share a cache line, which two cores writing their lengths would fight over.
-            let mut texts = pieces.zip(self.texts.iter_mut().map(std::mem::take));
-            let Some((mine, mut text)) = texts.next() else {
-                continue;
-            };
-            let filled: Vec<Vec<u8>> = std::thread::scope(|scope| {
-                // The first piece on this thread, the others on their own.
-                let handles: Vec<_> = texts
-                    .map(|(piece, mut text)| {
-                        scope.spawn(move || {
-                            text.clear();
-                            format(piece, &mut text);
-                            text
-                        })
-                    })
-                    .collect();
+            let texts: Vec<_> = pieces
+                .zip(self.texts.iter_mut().map(std::mem::take))
+                .collect();
+            let filled = on_the_cores(texts, &|(piece, mut text): (&[T], Vec<u8>)| {
                 text.clear();
-                format(mine, &mut text);
-                std::iter::once(text)
-                    .chain(
-                        handles
-                            .into_iter()
-                            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))),
-                    )
-                    .collect()
+                format(piece, &mut text);
+                text
             });
             for (slot, text) in self.texts.iter_mut().zip(filled) {
                 out.write_all(&text)?;
