@@ -307,6 +307,7 @@ fn exact_decimal(text: &[u8]) -> Option<f64> {
 /// The plain decimal at the start of `text` by Clinger's fast path, and the bytes it takes: the
 /// scan stops at the first byte that is not part of the number. `None` when there is no digit
 /// or the number is beyond the fast path.
+#[inline(always)]
 fn decimal_prefix(text: &[u8]) -> Option<(f64, usize)> {
     let (negative, mut i) = match text.first() {
         Some(b'-') => (true, 1),
@@ -366,6 +367,7 @@ fn decimal_prefix(text: &[u8]) -> Option<(f64, usize)> {
 
 /// Steps `i` past the digits of `text` from `i` on, folding them into `mantissa` (wrapping: the
 /// caller counts the digits); gives their count.
+#[inline(always)]
 fn digits_at(text: &[u8], i: &mut usize, mantissa: &mut u64) -> u32 {
     let start = *i;
     // Eight at a time while they come in a row (a fraction's, mostly).
@@ -430,6 +432,7 @@ impl<'a> Cells<'a> {
     }
 
     /// Steps past a plain decimal that ends at a delimiter or the line's end.
+    #[inline(always)]
     fn decimal(&mut self) -> Option<f64> {
         let start = self.pos?;
         let (value, used) = decimal_prefix(self.line.get(start..)?)?;
@@ -444,6 +447,7 @@ impl<'a> Cells<'a> {
 
     /// The next field as an f32 (correctly rounded), or its text when it is not a number;
     /// `None` past the last field.
+    #[inline(always)]
     pub fn f32(&mut self) -> Option<Result<f32, &'a [u8]>> {
         let before = self.pos;
         match self.decimal() {
@@ -455,6 +459,7 @@ impl<'a> Cells<'a> {
     }
 
     /// The next field as an f64, or its text when it is not a number; `None` past the last.
+    #[inline(always)]
     pub fn f64(&mut self) -> Option<Result<f64, &'a [u8]>> {
         let before = self.pos;
         if let Some(d) = self.decimal() {
