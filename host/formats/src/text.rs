@@ -493,6 +493,7 @@ pub fn push_f32(out: &mut Vec<u8>, x: f32) {
 
 /// Appends the first `len` bytes of `text`: the whole array is copied (a fixed-size copy the
 /// compiler inlines, where a copy of `len` bytes is a call) and the rest cut off again.
+#[inline(always)]
 fn push_text(out: &mut Vec<u8>, text: &[u8; 24], len: usize) {
     let end = out.len() + len.min(text.len());
     out.extend_from_slice(text);
@@ -500,6 +501,7 @@ fn push_text(out: &mut Vec<u8>, text: &[u8; 24], len: usize) {
 }
 
 /// The shortest decimal text that reads back as `x`, in a small array, and its length.
+#[inline(always)]
 fn f32_text(x: f32) -> ([u8; 24], usize) {
     let mut text = [0u8; 24];
     // Whole numbers (a quaternion's 0 and 1, most often) need no float formatting.
@@ -549,6 +551,7 @@ impl<const N: usize> Default for Columns<N> {
 
 impl<const N: usize> Columns<N> {
     /// Appends `x` as column `k` would: [`push_f32`]'s text.
+    #[inline(always)]
     pub fn push_f32(&mut self, k: usize, out: &mut Vec<u8>, x: f32) {
         let Some((bits, text, len)) = self.last.get_mut(k) else {
             return push_f32(out, x);
