@@ -57,52 +57,71 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             },
         ))
     };
-    let rows = crate::text::read_rows(file, header, |(), lines, count| {
-        let mut rows: Vec<(u64, Sample)> = Vec::with_capacity(count);
-        for (number, line) in lines {
-            if line.trim_ascii().is_empty() {
-                continue;
-            }
-            let invalid = |what: String| FileError::invalid(file, number, what);
-            let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
-            let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
-            let norm = q.norm();
-            if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
-                return Err(invalid(format!(
-                    "columns 5-8: quaternion norm {norm} is not 1 (within {UNIT_QUATERNION_TOLERANCE})"
-                )));
-            }
-            let position = Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32);
-            if let Some(k) = position.iter().position(|x| !x.is_finite()) {
-                return Err(invalid(format!(
-                    "column {} ({}): {:e} is beyond single precision (±3.4e38)",
-                    k + 2,
-                    DEMONSTRATION_COLUMNS[k + 1],
-                    v[k + 1]
-                )));
-            }
-            let sample = Sample {
-                t: v[0],
-                position,
-                orientation: Quat::new_unchecked(q / norm),
-            };
-            if follows(rows.last().map(|(_, s)| s), &sample).map_err(invalid)? {
-                rows.push((number, sample));
-            }
-        }
-        Ok(rows)
+    let samples = crate::text::read_rows(file, header, |(), lines, count| {
+        samples_of(file, lines, count)
     })?;
-    // The same across the seams of the pieces read on different cores.
-    let mut out: Vec<Sample> = Vec::with_capacity(rows.len());
-    for (number, sample) in rows {
-        if follows(out.last(), &sample).map_err(|e| FileError::invalid(file, number, e))? {
-            out.push(sample);
-        }
-    }
-    if out.len() < 3 {
+    let samples = across_seams(file, samples)?;
+    if samples.len() < 3 {
         return Err(FileError::unusable(file, "fewer than 3 samples"));
     }
-    Ok(out)
+    Ok(samples)
+}
+
+/// The samples of pieces read on different cores, checked and repeats dropped across their
+/// seams as within them, in place. A time that does not increase can only be at a seam here,
+/// where no line number is at hand: the file is read again on one core to name the line.
+fn across_seams(file: &Path, mut samples: Vec<Sample>) -> Result<Vec<Sample>, FileError> {
+    samples.dedup();
+    if samples.windows(2).all(|w| w[0].t < w[1].t) {
+        return Ok(samples);
+    }
+    let text = crate::text::read_regular(file)?;
+    let mut lines = crate::text::lines_of(&text).skip(1);
+    Err(samples_of(file, &mut lines, 0)
+        .err()
+        .unwrap_or_else(|| FileError::unusable(file, "time must increase")))
+}
+
+/// The samples of a demonstration's lines (`count` of them, to size the rows), exact repeats
+/// dropped; the first bad line named.
+fn samples_of(
+    file: &Path,
+    lines: &mut dyn Iterator<Item = (u64, &[u8])>,
+    count: usize,
+) -> Result<Vec<Sample>, FileError> {
+    let mut rows: Vec<Sample> = Vec::with_capacity(count);
+    for (number, line) in lines {
+        if line.trim_ascii().is_empty() {
+            continue;
+        }
+        let invalid = |what: String| FileError::invalid(file, number, what);
+        let v = finite_columns(line, b',', DEMONSTRATION_COLUMNS).map_err(invalid)?;
+        let q = Quaternion::new(v[4], v[5], v[6], v[7]).cast::<f32>();
+        let norm = q.norm();
+        if (norm - 1.0).abs() > UNIT_QUATERNION_TOLERANCE {
+            return Err(invalid(format!(
+                "columns 5-8: quaternion norm {norm} is not 1 (within {UNIT_QUATERNION_TOLERANCE})"
+            )));
+        }
+        let position = Vec3::new(v[1] as f32, v[2] as f32, v[3] as f32);
+        if let Some(k) = position.iter().position(|x| !x.is_finite()) {
+            return Err(invalid(format!(
+                "column {} ({}): {:e} is beyond single precision (±3.4e38)",
+                k + 2,
+                DEMONSTRATION_COLUMNS[k + 1],
+                v[k + 1]
+            )));
+        }
+        let sample = Sample {
+            t: v[0],
+            position,
+            orientation: Quat::new_unchecked(q / norm),
+        };
+        if follows(rows.last(), &sample).map_err(invalid)? {
+            rows.push(sample);
+        }
+    }
+    Ok(rows)
 }
 
 /// Whether `sample` is kept after `before`: not when it repeats it exactly, an error when its
@@ -313,6 +332,39 @@ mod tests {
         let err = read_trajectory_csv(&file).unwrap_err().to_string();
         assert!(
             err.contains(":4: column 1 (t): time must increase: 0.1 after 0.1"),
+            "{err}"
+        );
+    }
+
+    #[test]
+    fn a_time_that_goes_back_at_a_seam_is_named_by_its_line() {
+        // Invariant: the check across the seams of pieces read on different cores drops exact
+        // repeats there and names the line of a time that does not increase, as the check
+        // within a piece does (here given the rows unchecked, as if every line were a seam).
+        let dir = tempfile::tempdir().unwrap();
+        let file = dir.path().join("t.csv");
+        let times = [0.0, 0.1, 0.1, 0.2, 0.15, 0.3];
+        let rows: String = times
+            .iter()
+            .enumerate()
+            .map(|(i, t)| format!("{t},{},0,0,1,0,0,0\n", if i == 2 { 0.1 } else { *t }))
+            .collect();
+        std::fs::write(&file, format!("t,x,y,z,qw,qx,qy,qz\n{rows}")).unwrap();
+        let sample = |t: f64, x: f32| Sample {
+            t,
+            position: Vec3::new(x, 0.0, 0.0),
+            orientation: Quat::identity(),
+        };
+        let unchecked: Vec<Sample> = times
+            .iter()
+            .enumerate()
+            .map(|(i, &t)| sample(t, if i == 2 { 0.1 } else { t as f32 }))
+            .collect();
+        let kept = across_seams(&file, unchecked[..4].to_vec()).unwrap();
+        assert_eq!(kept.len(), 3, "the exact repeat of 0.1 is dropped");
+        let err = across_seams(&file, unchecked).unwrap_err().to_string();
+        assert!(
+            err.contains(":6: column 1 (t): time must increase: 0.15 after 0.2"),
             "{err}"
         );
     }
