@@ -75,9 +75,10 @@ pub fn run(args: Args) -> Result<()> {
         .map_err(failed)?;
     let log = args.mcap.as_deref().map(Destination::of).transpose()?;
     let mut error = None;
-    let mut digest = Fnv64::new();
+    // The run log's digest, computed only for a run log: a third of the simulation's time.
+    let mut digest = log.as_ref().map(|_| Fnv64::new());
     let ticks = simulate(&*path, &rules, params, args.max_seconds, |o| {
-        if o.tick > 0 {
+        if let Some(digest) = digest.as_mut().filter(|_| o.tick > 0) {
             digest.write_output(o);
         }
         if let (Some(csv), None) = (csv.as_mut(), &error) {
@@ -113,7 +114,7 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(staged) = staged {
         staged.commit()?;
     }
-    if let Some(log) = &log {
+    if let (Some(log), Some(digest)) = (&log, &digest) {
         let record = RecordFile::offline(params, &rules, &path, ticks, digest.finish());
         let replayed = record.write(log)?;
         anyhow::ensure!(
