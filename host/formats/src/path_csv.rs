@@ -296,7 +296,7 @@ pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Resul
         distances: tagged_near(waypoints.iter().map(|w| w.proximity)),
     };
     writeln!(w, "{}", layout.names())?;
-    text::write_pieces(w, waypoints, |piece, out| {
+    text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
@@ -318,7 +318,7 @@ pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::i
         distances: tagged_near(waypoints.iter().map(|w| w.proximity)),
     };
     writeln!(w, "{}", layout.names())?;
-    text::write_pieces(w, waypoints, |piece, out| {
+    text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);

@@ -208,19 +208,6 @@ impl Formatter {
     }
 }
 
-/// [`Formatter::write`] with buffers of its own.
-pub fn write_pieces<T, F>(
-    out: &mut dyn std::io::Write,
-    items: &[T],
-    format: F,
-) -> std::io::Result<()>
-where
-    T: Sync,
-    F: Fn(&[T], &mut Vec<u8>) + Sync,
-{
-    Formatter::default().write(out, items, format)
-}
-
 /// A whole regular file in memory (see [`crate::open_regular`]).
 pub fn read_regular(file: &std::path::Path) -> Result<Vec<u8>, crate::FileError> {
     let mut f = crate::open_regular(file)?;
