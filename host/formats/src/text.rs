@@ -62,10 +62,11 @@ where
     let chunk = PARALLEL_BYTES * cores();
     let mut text = Vec::with_capacity(chunk);
     let mut ended = fill(&mut f, &mut text, chunk).map_err(|e| crate::FileError::io(file, e))?;
-    // The header: the first line, read further while it has no end.
+    // The header: the first line, read further while it has no end. A line longer than the
+    // buffer doubles it, here and below, so a file of one long line is still read in O(n).
     let mut first_end = memchr::memchr(b'\n', &text);
     while first_end.is_none() && !ended {
-        let more = text.len() + chunk;
+        let more = 2 * text.len().max(chunk);
         ended = fill(&mut f, &mut text, more).map_err(|e| crate::FileError::io(file, e))?;
         first_end = memchr::memchr(b'\n', &text);
     }
@@ -88,7 +89,11 @@ where
         }
         text.drain(..whole);
         start = 0;
-        let more = (text.len() + PARALLEL_BYTES).max(chunk);
+        let more = match whole {
+            0 => 2 * text.len(),
+            _ => text.len() + PARALLEL_BYTES,
+        }
+        .max(chunk);
         ended = fill(&mut f, &mut text, more).map_err(|e| crate::FileError::io(file, e))?;
     }
 }
