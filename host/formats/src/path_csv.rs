@@ -2,7 +2,7 @@
 //! quaternion w-first, one row per waypoint, strokes in order. A missing `segment` column means
 //! "segment it for me"; missing distance columns mean "no skeleton node tagged" (`inf`).
 
-use crate::text::{self, fields, push_u64, quoted, Cells, Columns};
+use crate::text::{self, fields, quoted, Cells, Columns, Text};
 use crate::FileError;
 use knack_core::{Proximity, Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
@@ -252,9 +252,10 @@ fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
     }
 }
 
+#[inline(always)]
 fn push_pose(
     columns: &mut Columns<7>,
-    row: &mut Vec<u8>,
+    line: &mut Text,
     position: &Vec3,
     orientation: &Quat,
     stroke: u16,
@@ -264,10 +265,10 @@ fn push_pose(
         .into_iter()
         .enumerate()
     {
-        columns.push_f32(k, row, v);
-        row.push(b',');
+        columns.push_f32(k, line, v);
+        line.push(b',');
     }
-    push_u64(row, u64::from(stroke));
+    line.push_u64(u64::from(stroke));
 }
 
 /// True when some waypoint has a node at a finite distance: the path was tagged from a
@@ -277,13 +278,13 @@ fn tagged_near(mut proximities: impl Iterator<Item = Proximity>) -> bool {
 }
 
 /// Appends `,edge,crossing` distances, `inf` where infinite.
-pub(crate) fn push_distances(columns: &mut Columns<2>, out: &mut Vec<u8>, p: &Proximity) {
+pub(crate) fn push_distances(columns: &mut Columns<2>, line: &mut Text, p: &Proximity) {
     for (k, d) in [p.edge, p.crossing].into_iter().enumerate() {
-        out.push(b',');
+        line.push(b',');
         if d.is_finite() {
-            columns.push_f32(k, out, d);
+            columns.push_f32(k, line, d);
         } else {
-            out.extend_from_slice(b"inf");
+            line.push_short(b"inf");
         }
     }
 }
@@ -299,9 +300,10 @@ pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Resul
     text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
+            out.start_line();
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
             out.push(b',');
-            out.extend_from_slice(p.segment.name().as_bytes());
+            out.push_short(p.segment.name().as_bytes());
             if layout.distances {
                 push_distances(&mut near, out, &p.proximity);
             }
@@ -321,6 +323,7 @@ pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::i
     text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
+            out.start_line();
             push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
             if layout.distances {
                 push_distances(&mut near, out, &p.proximity);
@@ -438,15 +441,16 @@ mod tests {
         let mut one = String::from(text.lines().next().unwrap());
         one.push('\n');
         for w in &waypoints {
-            let mut row = Vec::new();
+            let mut line = Text::default();
+            line.start_line();
             push_pose(
                 &mut Columns::default(),
-                &mut row,
+                &mut line,
                 &w.position,
                 &w.orientation,
                 w.stroke,
             );
-            one.push_str(&String::from_utf8(row).unwrap());
+            one.push_str(std::str::from_utf8(line.as_bytes()).unwrap());
             one.push_str(",straight\n");
         }
         assert_eq!(text, one, "formatted on every core as row by row");

@@ -172,7 +172,7 @@ pub const BLOCK: usize = 1 << 16;
 /// (and call to call), and writes the text in order.
 #[derive(Default)]
 pub struct Formatter {
-    texts: Vec<Vec<u8>>,
+    texts: Vec<Text>,
 }
 
 impl Formatter {
@@ -187,10 +187,10 @@ impl Formatter {
     ) -> std::io::Result<()>
     where
         T: Sync,
-        F: Fn(&[T], &mut Vec<u8>) + Sync,
+        F: Fn(&[T], &mut Text) + Sync,
     {
         let cores = cores();
-        self.texts.resize_with(cores, Vec::new);
+        self.texts.resize_with(cores, Text::default);
         let format = &format;
         for block in items.chunks(BLOCK) {
             let pieces = block.chunks(block.len().div_ceil(cores));
@@ -199,13 +199,13 @@ impl Formatter {
             let texts: Vec<_> = pieces
                 .zip(self.texts.iter_mut().map(std::mem::take))
                 .collect();
-            let filled = on_the_cores(texts, &|(piece, mut text): (&[T], Vec<u8>)| {
+            let filled = on_the_cores(texts, &|(piece, mut text): (&[T], Text)| {
                 text.clear();
                 format(piece, &mut text);
                 text
             });
             for (slot, text) in self.texts.iter_mut().zip(filled) {
-                out.write_all(&text)?;
+                out.write_all(text.as_bytes())?;
                 *slot = text;
             }
         }
@@ -477,119 +477,219 @@ pub fn quoted(text: &[u8]) -> String {
     }
 }
 
-/// Appends the shortest decimal text that reads back as `x` ("1", "0.25", "1e-7").
-pub fn push_f32(out: &mut Vec<u8>, x: f32) {
-    let (text, len) = f32_text(x);
-    push_text(out, &text, len);
+/// The most bytes one number's text takes ("-1.2345678e-38", "18446744073709551615").
+const NUMBER: usize = 24;
+
+/// The longest line a writer builds: sixteen numbers, their commas and a class name.
+const LINE: usize = 16 * (NUMBER + 1) + 32;
+
+/// Text being formatted, written in place by fixed-size copies at a cursor into a buffer kept
+/// at least a [`LINE`] longer than the cursor ([`Text::start_line`]): appending each field to
+/// a `Vec` costs a capacity check and a length update a field, a number's text of its own
+/// length a call to `memcpy`, and a line built elsewhere a copy that waits on its own stores.
+/// The buffer is kept from block to block, so it is zeroed once.
+#[derive(Default)]
+pub struct Text {
+    bytes: Vec<u8>,
+    len: usize,
 }
 
-/// Appends the first `len` bytes of `text`: the whole array is copied (a fixed-size copy the
-/// compiler inlines, where a copy of `len` bytes is a call) and the rest cut off again.
-#[inline(always)]
-fn push_text(out: &mut Vec<u8>, text: &[u8; 24], len: usize) {
-    let end = out.len() + len.min(text.len());
-    out.extend_from_slice(text);
-    out.truncate(end);
-}
+impl Text {
+    /// Makes room for one more line: call it before each.
+    #[inline(always)]
+    pub fn start_line(&mut self) {
+        if self.bytes.len() < self.len + LINE {
+            let room = (self.len + LINE).max(2 * self.bytes.len());
+            self.bytes.resize(room, 0);
+        }
+    }
 
-/// The shortest decimal text that reads back as `x`, in a small array, and its length.
-#[inline(always)]
-fn f32_text(x: f32) -> ([u8; 24], usize) {
-    let mut text = [0u8; 24];
-    // Whole numbers (a quaternion's 0 and 1, most often) need no float formatting.
-    let digits = if x.abs() < 1e7 && x == (x as i32) as f32 && x.to_bits() != (-0.0f32).to_bits() {
-        let mut b = itoa::Buffer::new();
-        let t = b.format(x as i32).as_bytes();
-        text[..t.len()].copy_from_slice(t);
-        t.len()
-    } else {
-        let mut b = zmij::Buffer::new();
-        let t = b.format(x);
-        let t = t.strip_suffix(".0").unwrap_or(t).as_bytes();
-        let n = t.len().min(text.len());
-        text[..n].copy_from_slice(&t[..n]);
-        n
-    };
-    (text, digits)
-}
+    /// Appends one byte (a comma, a newline).
+    #[inline(always)]
+    pub fn push(&mut self, b: u8) {
+        self.bytes[self.len] = b;
+        self.len += 1;
+    }
 
-/// Appends the shortest decimal text that reads back as `x`.
-pub fn push_f64(out: &mut Vec<u8>, x: f64) {
-    if x.abs() < 1e15 && x == (x as i64) as f64 && x.to_bits() != (-0.0f64).to_bits() {
-        out.extend_from_slice(itoa::Buffer::new().format(x as i64).as_bytes());
-    } else {
-        push_shortest(out, zmij::Buffer::new().format(x));
+    /// Appends a short text (a class name, a number's digits: at most [`NUMBER`] bytes).
+    #[inline(always)]
+    pub fn push_short(&mut self, t: &[u8]) {
+        self.len += copy_short(&mut self.bytes[self.len..self.len + NUMBER], t);
+    }
+
+    /// Appends the first `len` bytes of a number's text: the whole array is copied, a copy of
+    /// fixed size, and the rest is written over by what follows.
+    #[inline(always)]
+    fn push_number(&mut self, text: &[u8; NUMBER], len: usize) {
+        self.bytes[self.len..self.len + NUMBER].copy_from_slice(text);
+        self.len += len;
+    }
+
+    /// Appends the shortest decimal text that reads back as `x` ("1", "0.25", "1e-7").
+    #[inline(always)]
+    pub fn push_f32(&mut self, x: f32) {
+        let (mut whole, mut float) = (itoa::Buffer::new(), zmij::Buffer::new());
+        self.push_short(f32_text(&mut whole, &mut float, x));
+    }
+
+    /// Appends the shortest decimal text that reads back as `x`.
+    pub fn push_f64(&mut self, x: f64) {
+        if x.abs() < 1e15 && x == (x as i64) as f64 && x.to_bits() != (-0.0f64).to_bits() {
+            self.push_short(itoa::Buffer::new().format(x as i64).as_bytes());
+        } else {
+            let mut b = zmij::Buffer::new();
+            let t = b.format(x);
+            self.push_short(t.strip_suffix(".0").unwrap_or(t).as_bytes());
+        }
+    }
+
+    /// Appends `n` in decimal.
+    #[inline(always)]
+    pub fn push_u64(&mut self, n: u64) {
+        self.push_short(itoa::Buffer::new().format(n).as_bytes());
+    }
+
+    /// The text so far.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+
+    /// Empties the text, keeping its buffer.
+    pub fn clear(&mut self) {
+        self.len = 0;
     }
 }
 
-fn push_shortest(out: &mut Vec<u8>, text: &str) {
-    out.extend_from_slice(text.strip_suffix(".0").unwrap_or(text).as_bytes());
+/// The shortest decimal text that reads back as `x`, formatted in one of the two buffers.
+#[inline(always)]
+fn f32_text<'a>(whole: &'a mut itoa::Buffer, float: &'a mut zmij::Buffer, x: f32) -> &'a [u8] {
+    // Whole numbers (a quaternion's 0 and 1, most often) need no float formatting.
+    if x.abs() < 1e7 && x == (x as i32) as f32 && x.to_bits() != (-0.0f32).to_bits() {
+        whole.format(x as i32).as_bytes()
+    } else {
+        let t = float.format(x);
+        t.strip_suffix(".0").unwrap_or(t).as_bytes()
+    }
+}
+
+/// Copies `t` (at most [`NUMBER`] bytes: a number's text) to the front of `to` (at least
+/// that long) and gives its length, as two overlapping fixed-size copies, which the compiler
+/// keeps in registers (a copy of `t.len()` bytes is a call to `memcpy`).
+#[inline(always)]
+fn copy_short(to: &mut [u8], t: &[u8]) -> usize {
+    let n = t.len().min(NUMBER);
+    match n {
+        16.. => {
+            to[..16].copy_from_slice(&t[..16]);
+            to[n - 16..n].copy_from_slice(&t[n - 16..n]);
+        }
+        8..16 => {
+            to[..8].copy_from_slice(&t[..8]);
+            to[n - 8..n].copy_from_slice(&t[n - 8..n]);
+        }
+        4..8 => {
+            to[..4].copy_from_slice(&t[..4]);
+            to[n - 4..n].copy_from_slice(&t[n - 4..n]);
+        }
+        2..4 => {
+            to[..2].copy_from_slice(&t[..2]);
+            to[n - 2..n].copy_from_slice(&t[n - 2..n]);
+        }
+        1 => to[0] = t[0],
+        _ => {}
+    }
+    n
 }
 
 /// Formats numbers column by column, reusing a column's text while its value repeats (a path's
-/// height, the tool's orientation along a straight): the same bytes as [`push_f32`].
+/// height, the tool's orientation along a straight): the same bytes as [`Text::push_f32`].
 pub struct Columns<const N: usize> {
-    last: [(u32, [u8; 24], usize); N],
+    last: [(u32, [u8; NUMBER], usize); N],
 }
 
 impl<const N: usize> Default for Columns<N> {
     fn default() -> Self {
         // No f32 has these bits as a column's first value: NaNs are not written this way.
         Self {
-            last: [(u32::MAX, [0; 24], 0); N],
+            last: [(u32::MAX, [0; NUMBER], 0); N],
         }
     }
 }
 
 impl<const N: usize> Columns<N> {
-    /// Appends `x` as column `k` would: [`push_f32`]'s text.
+    /// Appends `x` as column `k` would: [`Text::push_f32`]'s text.
     #[inline(always)]
-    pub fn push_f32(&mut self, k: usize, out: &mut Vec<u8>, x: f32) {
+    pub fn push_f32(&mut self, k: usize, out: &mut Text, x: f32) {
         let Some((bits, text, len)) = self.last.get_mut(k) else {
-            return push_f32(out, x);
+            return out.push_f32(x);
         };
-        if *bits != x.to_bits() {
-            (*text, *len) = f32_text(x);
-            *bits = x.to_bits();
+        if *bits == x.to_bits() {
+            return out.push_number(text, *len);
         }
-        push_text(out, text, *len);
+        // Both copies from the formatter's buffer: copying the column's text just written
+        // would wait on those stores.
+        let (mut whole, mut float) = (itoa::Buffer::new(), zmij::Buffer::new());
+        let t = f32_text(&mut whole, &mut float, x);
+        out.push_short(t);
+        *len = copy_short(text, t);
+        *bits = x.to_bits();
     }
 }
 
-/// Appends `tick / rate_hz` seconds as [`push_f64`] would. When the rate divides a power of ten
-/// (1 kHz, 500 Hz, 10 kHz ...), the quotient is a short exact decimal, which is also the
-/// shortest text of the nearest f64: it is written from integers.
-pub fn push_seconds(out: &mut Vec<u8>, tick: u64, rate_hz: u32) {
-    let exact = (0..=9u32).find_map(|k| {
-        let unit = 10u64.pow(k);
-        (rate_hz > 0 && unit % u64::from(rate_hz) == 0).then_some((k, unit))
-    });
-    let scaled = exact.and_then(|(k, unit)| {
-        let n = tick.checked_mul(unit / u64::from(rate_hz))?;
-        // Exact decimals of up to 15 digits are their nearest f64's shortest text.
-        (n < 1_000_000_000_000_000).then_some((k, unit, n))
-    });
-    let Some((k, unit, n)) = scaled else {
-        return push_f64(out, tick as f64 / f64::from(rate_hz));
-    };
-    push_u64(out, n / unit);
-    let fraction = n % unit;
-    if fraction != 0 {
-        // k digits: the fraction's own, after as many zeros as it lacks; then no trailing zero.
+/// Writes tick counts as seconds at one rate, as [`Text::push_f64`] would write
+/// `tick / rate_hz`. When the rate divides a power of ten (1 kHz, 500 Hz, 10 kHz ...), the
+/// quotient is a short exact decimal, which is also the shortest text of the nearest f64: it
+/// is written from integers.
+#[derive(Clone, Copy)]
+pub struct Seconds {
+    rate_hz: u32,
+    /// The decimal places and how many units of the last one a tick is, where the rate
+    /// divides a power of ten.
+    exact: Option<(usize, u64)>,
+}
+
+impl Seconds {
+    pub fn at(rate_hz: u32) -> Self {
+        // Up to five places: shortest text turns to exponents below 1e-5 ("1e-6").
+        let exact = (0..=5u32).find_map(|k| {
+            let unit = 10u64.pow(k);
+            (rate_hz > 0 && unit % u64::from(rate_hz) == 0)
+                .then(|| (k as usize, unit / u64::from(rate_hz)))
+        });
+        Self { rate_hz, exact }
+    }
+
+    /// Appends `tick`'s time in seconds.
+    #[inline(always)]
+    pub fn push(&self, line: &mut Text, tick: u64) {
+        let scaled = self.exact.and_then(|(places, per_tick)| {
+            let n = tick.checked_mul(per_tick)?;
+            // Exact decimals of up to 15 digits are their nearest f64's shortest text.
+            (n < 1_000_000_000_000_000).then_some((places, n))
+        });
+        let Some((places, n)) = scaled else {
+            return line.push_f64(tick as f64 / f64::from(self.rate_hz));
+        };
+        // The digits of n with a point before the last `places`, zeros put in front as
+        // needed; then no trailing zero, nor a point with nothing after it.
         let mut b = itoa::Buffer::new();
-        let digits = b.format(fraction).as_bytes();
-        out.push(b'.');
-        out.resize(out.len() + (k as usize).saturating_sub(digits.len()), b'0');
-        out.extend_from_slice(digits);
-        while out.last() == Some(&b'0') {
-            out.pop();
+        let digits = b.format(n).as_bytes();
+        let whole = digits.len().saturating_sub(places);
+        if whole == 0 {
+            line.push(b'0');
+        } else {
+            line.push_short(&digits[..whole]);
         }
+        let fraction = &digits[whole..];
+        let Some(last) = fraction.iter().rposition(|&d| d != b'0') else {
+            return;
+        };
+        line.push(b'.');
+        for _ in fraction.len()..places {
+            line.push(b'0');
+        }
+        line.push_short(&fraction[..=last]);
     }
-}
-
-/// Appends `n` in decimal.
-pub fn push_u64(out: &mut Vec<u8>, n: u64) {
-    out.extend_from_slice(itoa::Buffer::new().format(n).as_bytes());
 }
 
 #[cfg(test)]
@@ -649,7 +749,7 @@ mod tests {
     #[test]
     fn numbers_read_back_to_the_same_bits() {
         let mut state = 0x2545_f491_4f6c_dd1du64;
-        let mut out = Vec::new();
+        let mut out = Text::default();
         for _ in 0..100_000 {
             state ^= state << 13;
             state ^= state >> 7;
@@ -658,14 +758,18 @@ mod tests {
             let y = f64::from_bits(state);
             if x.is_finite() {
                 out.clear();
-                push_f32(&mut out, x);
-                assert!(!out.ends_with(b".0"));
-                assert_eq!(parse_f32(&out).map(f32::to_bits), Some(x.to_bits()));
+                out.start_line();
+                out.push_f32(x);
+                assert!(!out.as_bytes().ends_with(b".0"));
+                let back = parse_f32(out.as_bytes()).map(f32::to_bits);
+                assert_eq!(back, Some(x.to_bits()));
             }
             if y.is_finite() {
                 out.clear();
-                push_f64(&mut out, y);
-                assert_eq!(parse_f64(&out).map(f64::to_bits), Some(y.to_bits()));
+                out.start_line();
+                out.push_f64(y);
+                let back = parse_f64(out.as_bytes()).map(f64::to_bits);
+                assert_eq!(back, Some(y.to_bits()));
             }
         }
     }
@@ -720,24 +824,67 @@ mod tests {
     #[test]
     fn columns_and_seconds_write_what_the_plain_writers_write() {
         let mut cols = Columns::<2>::default();
-        let (mut a, mut b) = (Vec::new(), Vec::new());
+        let (mut a, mut b) = (Text::default(), Text::default());
         for i in 0..10_000u32 {
             let x = if i % 7 < 4 { 0.15 } else { i as f32 * 1.37e-3 };
             let y = f32::from_bits(i.wrapping_mul(2_654_435_761) & 0x7f7f_ffff);
+            a.start_line();
             cols.push_f32(0, &mut a, x);
+            a.push(b',');
             cols.push_f32(1, &mut a, y);
-            push_f32(&mut b, x);
-            push_f32(&mut b, y);
+            a.push(b'\n');
+            b.start_line();
+            b.push_f32(x);
+            b.push(b',');
+            b.push_f32(y);
+            b.push(b'\n');
         }
-        assert_eq!(a, b);
-        for rate in [1000u32, 500, 250, 3, 7, 1, 100_000, 333] {
-            for tick in [0u64, 1, 2, 999, 1000, 1001, 123_456_789, 86_400_000] {
-                let (mut fast, mut plain) = (Vec::new(), Vec::new());
-                push_seconds(&mut fast, tick, rate);
-                push_f64(&mut plain, tick as f64 / f64::from(rate));
+        assert_eq!(a.as_bytes(), b.as_bytes());
+        let ticks = [
+            0u64,
+            1,
+            2,
+            5,
+            10,
+            999,
+            1000,
+            1001,
+            1005,
+            1050,
+            123_456_789,
+            86_400_000,
+        ];
+        for rate in [
+            1000u32,
+            500,
+            250,
+            3,
+            7,
+            1,
+            2,
+            80_000,
+            62_500,
+            100_000,
+            200_000,
+            333,
+            1_000_000_000,
+        ] {
+            let seconds = Seconds::at(rate);
+            for tick in ticks.into_iter().chain([u64::MAX / 3, u64::MAX]) {
+                let (mut fast, mut plain) = (Text::default(), Text::default());
+                fast.start_line();
+                plain.start_line();
+                seconds.push(&mut fast, tick);
+                plain.push_f64(tick as f64 / f64::from(rate));
+                let std = format!("{}", tick as f64 / f64::from(rate));
                 assert_eq!(
-                    String::from_utf8_lossy(&fast),
-                    String::from_utf8_lossy(&plain),
+                    String::from_utf8_lossy(fast.as_bytes()),
+                    String::from_utf8_lossy(plain.as_bytes()),
+                    "tick {tick} at {rate} Hz"
+                );
+                assert_eq!(
+                    parse_f64(fast.as_bytes()),
+                    std.parse().ok(),
                     "tick {tick} at {rate} Hz"
                 );
             }

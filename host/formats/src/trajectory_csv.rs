@@ -7,7 +7,7 @@
 //! A demonstration is read from any CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
-use crate::text::{fields, push_seconds, push_u64, quoted, Cells, Columns};
+use crate::text::{fields, quoted, Cells, Columns, Seconds, Text};
 use crate::FileError;
 use knack_core::{Output, Proximity, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
@@ -253,12 +253,13 @@ impl<W: Write> TrajectoryWriter<W> {
     }
 
     fn flush_block(&mut self) -> std::io::Result<()> {
-        let (rate, distances) = (self.rate_hz, self.distances);
+        let (seconds, distances) = (Seconds::at(self.rate_hz), self.distances);
         let (out, block) = (&mut self.out, &self.block);
         self.formatter.write(out, block, |piece, out| {
             let (mut columns, mut near) = (Columns::<12>::default(), Columns::<2>::default());
             for r in piece {
-                push_row(&mut columns, out, r, rate);
+                out.start_line();
+                push_row(&mut columns, out, r, &seconds);
                 if distances {
                     crate::path_csv::push_distances(&mut near, out, &r.proximity);
                 }
@@ -280,17 +281,18 @@ impl<W: Write> TrajectoryWriter<W> {
     }
 }
 
-fn push_row(columns: &mut Columns<12>, b: &mut Vec<u8>, r: &Row, rate_hz: u32) {
-    push_seconds(b, r.tick, rate_hz);
+#[inline(always)]
+fn push_row(columns: &mut Columns<12>, line: &mut Text, r: &Row, seconds: &Seconds) {
+    seconds.push(line, r.tick);
     let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
     for (k, v) in values.chain([&r.speed]).enumerate() {
-        b.push(b',');
-        columns.push_f32(k, b, *v);
+        line.push(b',');
+        columns.push_f32(k, line, *v);
     }
-    b.push(b',');
-    b.extend_from_slice(r.segment.map_or("none", SegmentClass::name).as_bytes());
-    b.push(b',');
-    push_u64(b, u64::from(r.stroke));
+    line.push(b',');
+    line.push_short(r.segment.map_or("none", SegmentClass::name).as_bytes());
+    line.push(b',');
+    line.push_u64(u64::from(r.stroke));
 }
 
 #[cfg(test)]
