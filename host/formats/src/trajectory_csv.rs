@@ -252,10 +252,44 @@ impl<W: Write> TrajectoryWriter<W> {
         Ok(())
     }
 
+    /// Takes the next rows: [`TrajectoryWriter::row`] of each.
+    fn rows(&mut self, rows: &[Row]) -> std::io::Result<()> {
+        if self.every > 1 || !self.block.is_empty() {
+            return rows.iter().try_for_each(|r| self.row(r));
+        }
+        // Every row is kept and none is waiting: they are written as they are.
+        self.seen += rows.len() as u64;
+        Self::format(
+            &mut self.formatter,
+            &mut self.out,
+            rows,
+            self.rate_hz,
+            self.distances,
+        )
+    }
+
     fn flush_block(&mut self) -> std::io::Result<()> {
-        let (seconds, distances) = (Seconds::at(self.rate_hz), self.distances);
         let (out, block) = (&mut self.out, &self.block);
-        self.formatter.write(out, block, |piece, out| {
+        Self::format(
+            &mut self.formatter,
+            out,
+            block,
+            self.rate_hz,
+            self.distances,
+        )?;
+        self.block.clear();
+        Ok(())
+    }
+
+    fn format(
+        formatter: &mut crate::text::Formatter,
+        out: &mut W,
+        rows: &[Row],
+        rate_hz: u32,
+        distances: bool,
+    ) -> std::io::Result<()> {
+        let seconds = Seconds::at(rate_hz);
+        formatter.write(out, rows, |piece, out| {
             let (mut columns, mut near) = (Columns::<12>::default(), Columns::<2>::default());
             for r in piece {
                 out.start_line();
@@ -265,9 +299,7 @@ impl<W: Write> TrajectoryWriter<W> {
                 }
                 out.push(b'\n');
             }
-        })?;
-        self.block.clear();
-        Ok(())
+        })
     }
 
     /// Writes the last row if it was skipped, flushes, and hands back the writer.
@@ -278,6 +310,51 @@ impl<W: Write> TrajectoryWriter<W> {
         self.flush_block()?;
         self.out.flush()?;
         Ok(self.out)
+    }
+}
+
+impl<W: Write + Send> TrajectoryWriter<W> {
+    /// Runs `produce`, which hands its rows to the sink it is given, while the rows are
+    /// formatted and written on other threads a block at a time: a simulation goes on while the
+    /// block before is written. Memory stays bounded by a few blocks. The bytes are the ones
+    /// [`TrajectoryWriter::row`] and [`TrajectoryWriter::finish`] write. Gives what `produce`
+    /// returned, and the writer handed back by `finish` (or the first write error, after which
+    /// rows are dropped).
+    pub fn alongside<R>(
+        self,
+        produce: impl FnOnce(&mut dyn FnMut(&Row)) -> R,
+    ) -> (R, std::io::Result<W>) {
+        let block_rows = self.block.capacity();
+        let (blocks, received) = std::sync::mpsc::sync_channel::<Vec<Row>>(1);
+        std::thread::scope(|scope| {
+            let writing = scope.spawn(move || {
+                let mut writer = self;
+                for block in received {
+                    writer.rows(&block)?;
+                }
+                writer.finish()
+            });
+            let (mut block, mut open) = (Vec::with_capacity(block_rows), true);
+            let produced = produce(&mut |row: &Row| {
+                block.push(*row);
+                if block.len() == block_rows {
+                    let full = std::mem::replace(&mut block, Vec::with_capacity(block_rows));
+                    // A closed channel means the writer failed: its error comes from the join.
+                    open = open && blocks.send(full).is_ok();
+                }
+            });
+            if open {
+                // Refused only if the writer failed, whose error comes from the join.
+                let _ = blocks.send(block);
+            }
+            drop(blocks);
+            let written = writing.join().unwrap_or_else(|_| {
+                Err(std::io::Error::other(
+                    "the trajectory writer's thread panicked",
+                ))
+            });
+            (produced, written)
+        })
     }
 }
 
@@ -404,5 +481,72 @@ mod tests {
             .nth(1)
             .unwrap()
             .starts_with("0,0,0,0.15,0,1,0,0,0.04,"));
+    }
+
+    /// A row of a run that changes every tick, as a simulation's does.
+    fn moving(tick: u64) -> Row {
+        let x = tick as f32 * 3.7e-5;
+        Row {
+            tick,
+            position: [x, x.sin() * 0.01, 0.15],
+            orientation: [0.0, 1.0, (x * 0.1).sin(), 0.0],
+            velocity: [0.04, x.cos() * 1e-3, 0.0],
+            speed: 0.04 + x * 1e-4,
+            segment: [None, Some(SegmentClass::Straight)][(tick / 1000 % 2) as usize],
+            stroke: (tick / 50_000) as u32,
+            proximity: Proximity::NONE,
+        }
+    }
+
+    /// Invariant: rows handed over while they are produced (blocks written on other threads)
+    /// give the bytes that row-by-row writing gives, for any decimation and for counts off a
+    /// block's edge; and a failing writer's error comes back, with what was produced.
+    #[test]
+    fn rows_written_alongside_are_the_rows_written_one_by_one() {
+        for (count, every) in [
+            (0u64, 1u64),
+            (1, 1),
+            (65_535, 1),
+            (65_536, 1),
+            (200_001, 1),
+            (200_001, 7),
+        ] {
+            let mut plain = TrajectoryWriter::new(Vec::new(), 1000, every, false).unwrap();
+            for tick in 0..count {
+                plain.row(&moving(tick)).unwrap();
+            }
+            let plain = plain.finish().unwrap();
+            let writer = TrajectoryWriter::new(Vec::new(), 1000, every, false).unwrap();
+            let (produced, alongside) = writer.alongside(|rows| {
+                (0..count).for_each(|tick| rows(&moving(tick)));
+                count
+            });
+            assert_eq!(produced, count);
+            assert!(alongside.unwrap() == plain, "{count} rows, every {every}");
+        }
+        /// Takes `room` bytes, then fails.
+        struct Full(usize);
+        impl Write for Full {
+            fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+                if b.len() > self.0 {
+                    return Err(std::io::Error::other("no space left"));
+                }
+                self.0 -= b.len();
+                Ok(b.len())
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let writer = TrajectoryWriter::new(Full(1 << 20), 1000, 1, false).unwrap();
+        let (produced, written) = writer.alongside(|rows| {
+            (0..300_000).for_each(|tick| rows(&moving(tick)));
+            "done"
+        });
+        assert_eq!(produced, "done");
+        assert_eq!(
+            written.err().map(|e| e.to_string()).as_deref(),
+            Some("no space left")
+        );
     }
 }

@@ -38,27 +38,26 @@ pub fn run(args: Args) -> Result<()> {
     }
     let mut staged = destination.as_ref().map(Staged::create).transpose()?;
     let rate = record.params().rate_hz;
-    let mut csv = staged
+    let csv = staged
         .as_mut()
         .map(|s| TrajectoryWriter::new(s, rate, args.every.every, record.tagged_near()))
         .transpose()?;
-    let mut error = None;
-    let digest = record.replay(|o| {
-        if let (Some(csv), None) = (csv.as_mut(), &error) {
-            error = csv.row(&Row::from(o)).err();
+    // The trajectory is formatted and written while the replay goes on.
+    let (digest, written) = match csv {
+        Some(csv) => {
+            let (digest, written) = csv.alongside(|rows| record.replay(|o| rows(&Row::from(o))));
+            (digest?, Some(written))
         }
-    })?;
+        None => (record.replay(|_| {})?, None),
+    };
     let digest = format!("{digest:#018x}");
     anyhow::ensure!(
         digest == record.digest,
         "replay digest {digest} differs from the live run's {}",
         record.digest
     );
-    if let Some(e) = error {
-        return Err(e.into());
-    }
-    if let Some(csv) = csv {
-        csv.finish()?;
+    if let Some(written) = written {
+        written?;
     }
     if let Some(staged) = staged {
         staged.commit()?;

@@ -3,7 +3,7 @@
 use crate::args::{tagged_path, EveryArg, PlotArg, RobotArg, UnitsArg};
 use crate::plot::{self, Trace};
 use anyhow::Result;
-use knack_core::{Fnv64, RuleSet};
+use knack_core::{Fnv64, Output, RuleSet};
 use knack_formats::trajectory_csv::{Row, TrajectoryWriter};
 use knack_formats::{read_rules_json, Destination, Staged};
 use knack_live::record::RecordFile;
@@ -65,7 +65,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut trace = args.plot.plot.as_ref().map(|_| Trace::default());
     let mut staged = destination.as_ref().map(Staged::create).transpose()?;
-    let mut csv = staged
+    let csv = staged
         .as_mut()
         .map(|s| {
             let distances = path.waypoints().any(|w| w.proximity.is_tagged());
@@ -74,26 +74,31 @@ pub fn run(args: Args) -> Result<()> {
         .transpose()
         .map_err(failed)?;
     let log = args.mcap.as_deref().map(Destination::of).transpose()?;
-    let mut error = None;
     // The run log's digest, computed only for a run log: a third of the simulation's time.
     let mut digest = log.as_ref().map(|_| Fnv64::new());
-    let ticks = simulate(&*path, &rules, params, args.max_seconds, |o| {
+    let mut observe = |o: &Output| {
         if let Some(digest) = digest.as_mut().filter(|_| o.tick > 0) {
             digest.write_output(o);
-        }
-        if let (Some(csv), None) = (csv.as_mut(), &error) {
-            error = csv.row(&Row::from(o)).err();
         }
         if let Some(t) = trace.as_mut() {
             t.push(o);
         }
-    })?;
-    if let Some(e) = error {
-        return Err(failed(e));
-    }
-    if let Some(csv) = csv {
-        csv.finish().map_err(failed)?;
-    }
+    };
+    let ticks = match csv {
+        // The trajectory is formatted and written while the simulation goes on.
+        Some(csv) => {
+            let (ticks, written) = csv.alongside(|rows| {
+                simulate(&*path, &rules, params, args.max_seconds, |o| {
+                    observe(o);
+                    rows(&Row::from(o));
+                })
+            });
+            let ticks = ticks?;
+            written.map_err(failed)?;
+            ticks
+        }
+        None => simulate(&*path, &rules, params, args.max_seconds, &mut observe)?,
+    };
     if let (Some(trace), Some(file)) = (&trace, &args.plot.plot) {
         let mut nominal = Trace::default();
         simulate(&*path, &RuleSet::empty(), params, args.max_seconds, |o| {
