@@ -102,15 +102,14 @@ pub fn read_path_csv(file: &Path) -> Result<Vec<PlannedWaypoint>, FileError> {
             )
         })
     };
-    let out = text::read_rows(file, header, |&layout, lines, count| {
-        let mut rows = Vec::with_capacity(count);
+    let out = text::read_rows(file, header, |&layout, lines, rows| {
         for (number, line) in lines {
             if !line.trim_ascii().is_empty() {
                 let r = row(line, layout).map_err(|what| FileError::invalid(file, number, what))?;
                 rows.push(r);
             }
         }
-        Ok(rows)
+        Ok(())
     })?;
     if out.is_empty() {
         return Err(FileError::unusable(file, "no waypoints"));

@@ -44,9 +44,10 @@ fn cores() -> usize {
 
 /// Reads a regular file's rows a chunk at a time into a buffer that is reused, so the text is
 /// never held whole: `header` reads the first line (a byte-order mark before it skipped), and
-/// `read` turns the lines after it into rows, given what `header` read, as in [`read_into`], a
-/// chunk of whole lines at a time. The rows come back in file order; the first error in file
-/// order is the one returned. What comes back does not depend on the number of cores.
+/// `read` appends the rows of the lines after it to a vector, given what `header` read, as in
+/// [`read_into`], a chunk of whole lines at a time. The rows come back in file order; the
+/// first error in file order is the one returned. What comes back does not depend on the
+/// number of cores.
 pub fn read_rows<H, T, F>(
     file: &std::path::Path,
     header: impl FnOnce(&[u8]) -> Result<H, crate::FileError>,
@@ -55,7 +56,7 @@ pub fn read_rows<H, T, F>(
 where
     H: Sync,
     T: Send,
-    F: Fn(&H, &mut dyn Iterator<Item = (u64, &[u8])>, usize) -> Result<Vec<T>, crate::FileError>
+    F: Fn(&H, &mut dyn Iterator<Item = (u64, &[u8])>, &mut Vec<T>) -> Result<(), crate::FileError>
         + Sync,
 {
     let mut f = crate::open_regular(file)?;
@@ -71,10 +72,12 @@ where
         first_end = memchr::memchr(b'\n', &text);
     }
     let header = header(lines_of(&text).next().map_or(&[][..], |(_, l)| l))?;
-    let read = |lines: &mut dyn Iterator<Item = (u64, &[u8])>, count| read(&header, lines, count);
+    let read = |lines: &mut dyn Iterator<Item = (u64, &[u8])>, rows: &mut Vec<T>| {
+        read(&header, lines, rows)
+    };
     let mut start = first_end.map_or(text.len(), |at| at + 1);
     let mut line = 2;
-    let mut rows = Vec::new();
+    let (mut rows, mut spare) = (Vec::new(), Vec::new());
     loop {
         // The whole lines held; all of what is left once the file has ended.
         let whole = match ended {
@@ -82,7 +85,7 @@ where
             false => memchr::memrchr(b'\n', &text[start..]).map_or(start, |at| start + at + 1),
         };
         if whole > start {
-            line += read_into(&text[start..whole], line, &read, &mut rows)?;
+            line += read_into(&text[start..whole], line, &read, &mut rows, &mut spare)?;
         }
         if ended {
             return Ok(rows);
@@ -106,15 +109,22 @@ fn fill(f: &mut std::fs::File, text: &mut Vec<u8>, len: usize) -> std::io::Resul
 }
 
 /// The lines of `body` (whose first line is number `first`), cut at line boundaries into one
-/// piece per core and read on the cores at once: `read` turns a piece's lines (and their count,
-/// to size its rows) into rows, or gives the piece's first error. The rows are appended to
-/// `rows` in file order; the first error in file order is the one returned. Gives the number of
-/// line ends in `body`.
-fn read_into<T, E, F>(body: &[u8], first: u64, read: &F, rows: &mut Vec<T>) -> Result<u64, E>
+/// piece per core and read on the cores at once: `read` appends a piece's rows to a vector, or
+/// gives the piece's first error. The first piece's rows go straight onto `rows`, the others'
+/// into the `spare` vectors (kept from chunk to chunk: a vector made for each would be mapped,
+/// zeroed by the kernel and unmapped again every chunk), appended after them in file order.
+/// The first error in file order is the one returned. Gives the number of line ends in `body`.
+fn read_into<T, E, F>(
+    body: &[u8],
+    first: u64,
+    read: &F,
+    rows: &mut Vec<T>,
+    spare: &mut Vec<Vec<T>>,
+) -> Result<u64, E>
 where
     T: Send,
     E: Send,
-    F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>, usize) -> Result<Vec<T>, E> + Sync,
+    F: Fn(&mut dyn Iterator<Item = (u64, &[u8])>, &mut Vec<T>) -> Result<(), E> + Sync,
 {
     let count = match body.len() < PARALLEL_BYTES {
         true => 1,
@@ -136,11 +146,18 @@ where
         line += lines as u64;
         from = to;
     }
-    let pieces = on_the_cores(cuts, &|(piece, first, lines): (&[u8], u64, usize)| {
-        read(&mut lines_from(piece, first), lines)
-    });
-    for piece in pieces {
-        rows.extend(piece?);
+    spare.resize_with(count - 1, Vec::new);
+    let into = std::iter::once(&mut *rows).chain(spare.iter_mut());
+    let work: Vec<_> = cuts.into_iter().zip(into).collect();
+    let read = |((piece, first, lines), into): ((&[u8], u64, usize), &mut Vec<T>)| {
+        into.reserve(lines);
+        read(&mut lines_from(piece, first), into)
+    };
+    for result in on_the_cores(work, &read) {
+        result?;
+    }
+    for piece in spare.iter_mut() {
+        rows.append(piece);
     }
     Ok(line - first)
 }
@@ -736,7 +753,10 @@ mod tests {
                     header = h.to_vec();
                     Ok(())
                 },
-                |(), lines, _| Ok(lines.map(|(n, l)| (n, l.to_vec())).collect()),
+                |(), lines, rows| {
+                    rows.extend(lines.map(|(n, l)| (n, l.to_vec())));
+                    Ok(())
+                },
             )
             .unwrap();
             let whole: Vec<(u64, Vec<u8>)> =

@@ -57,8 +57,8 @@ pub fn read_trajectory_csv(file: &Path) -> Result<Vec<Sample>, FileError> {
             },
         ))
     };
-    let samples = crate::text::read_rows(file, header, |(), lines, count| {
-        samples_of(file, lines, count)
+    let samples = crate::text::read_rows(file, header, |(), lines, rows| {
+        samples_of(file, lines, rows)
     })?;
     let samples = across_seams(file, samples)?;
     if samples.len() < 3 {
@@ -77,19 +77,18 @@ fn across_seams(file: &Path, mut samples: Vec<Sample>) -> Result<Vec<Sample>, Fi
     }
     let text = crate::text::read_regular(file)?;
     let mut lines = crate::text::lines_of(&text).skip(1);
-    Err(samples_of(file, &mut lines, 0)
+    Err(samples_of(file, &mut lines, &mut Vec::new())
         .err()
         .unwrap_or_else(|| FileError::unusable(file, "time must increase")))
 }
 
-/// The samples of a demonstration's lines (`count` of them, to size the rows), exact repeats
-/// dropped; the first bad line named.
+/// Appends the samples of a demonstration's lines to `rows`, exact repeats (of the sample
+/// before, the last of `rows` for the first line) dropped; the first bad line named.
 fn samples_of(
     file: &Path,
     lines: &mut dyn Iterator<Item = (u64, &[u8])>,
-    count: usize,
-) -> Result<Vec<Sample>, FileError> {
-    let mut rows: Vec<Sample> = Vec::with_capacity(count);
+    rows: &mut Vec<Sample>,
+) -> Result<(), FileError> {
     for (number, line) in lines {
         if line.trim_ascii().is_empty() {
             continue;
@@ -121,7 +120,7 @@ fn samples_of(
             rows.push(sample);
         }
     }
-    Ok(rows)
+    Ok(())
 }
 
 /// Whether `sample` is kept after `before`: not when it repeats it exactly, an error when its

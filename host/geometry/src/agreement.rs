@@ -75,7 +75,7 @@ pub fn outside_bands(
     got: &[SegmentClass],
     band: f64,
 ) -> (usize, usize) {
-    let arc = arc_lengths(&relative_to_first(points));
+    let arc = arc_lengths(&relative_to_first(points.iter().copied()));
     let changes: Vec<f64> = (1..truth.len())
         .filter(|&i| truth[i] != truth[i - 1])
         .map(|i| 0.5 * (arc[i] + arc[i - 1]))

@@ -24,6 +24,7 @@
 
 use knack_core::{SegmentClass, Waypoint};
 use knack_formats::PlannedWaypoint;
+use rayon::prelude::*;
 
 /// Segmentation settings, metres and radians.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,8 +61,11 @@ impl Default for Segmenter {
 impl Segmenter {
     /// The planned waypoints with their classes decided by segmentation.
     pub fn tag(&self, planned: &[PlannedWaypoint]) -> Vec<Waypoint> {
-        let (points, strokes) = points_and_strokes(planned);
-        let classes = self.segment(&points, &strokes);
+        let lengths = stroke_lengths_of(planned.iter().map(|w| w.stroke));
+        let classes = per_stroke(planned, &lengths, |stroke| {
+            let at = |w: &PlannedWaypoint| -> [f64; 3] { w.position.map(f64::from).into() };
+            self.segment_local(&relative_to_first(stroke.iter().map(at)))
+        });
         planned
             .iter()
             .zip(classes)
@@ -80,15 +84,17 @@ impl Segmenter {
 
     /// Classes for `points` (metres), strokes given per point; strokes are contiguous runs.
     pub fn segment(&self, points: &[[f64; 3]], strokes: &[u16]) -> Vec<SegmentClass> {
-        per_stroke(points, strokes, |stroke| self.segment_stroke(stroke))
+        per_stroke(points, &stroke_lengths(strokes), |stroke| {
+            self.segment_local(&relative_to_first(stroke.iter().copied()))
+        })
     }
 
-    fn segment_stroke(&self, points: &[[f64; 3]]) -> Vec<SegmentClass> {
-        let local = relative_to_first(points);
-        let raw = arc_lengths(&local);
-        let smooth = moving_average(&local, &raw, self.smoothing);
+    /// Classes for one stroke's points, relative to its first.
+    fn segment_local(&self, local: &[[f64; 3]]) -> Vec<SegmentClass> {
+        let raw = arc_lengths(local);
+        let smooth = moving_average(local, &raw, self.smoothing);
         let arc = arc_lengths(&smooth);
-        let turned = self.turns(&local, &arc);
+        let turned = self.turns(local, &arc);
         vote(&arc, &turned, self.vote_window)
     }
 
@@ -214,8 +220,8 @@ pub fn corner_truth(
     window: f64,
     corner_turn: f64,
 ) -> Vec<SegmentClass> {
-    per_stroke(points, strokes, |stroke| {
-        let local = relative_to_first(stroke);
+    per_stroke(points, &stroke_lengths(strokes), |stroke| {
+        let local = relative_to_first(stroke.iter().copied());
         let arc = arc_lengths(&local);
         let turned = Turn::new(corner_turn);
         arc.iter()
@@ -252,30 +258,57 @@ pub fn points_and_strokes(planned: &[PlannedWaypoint]) -> (Vec<[f64; 3]>, Vec<u1
         .unzip()
 }
 
-/// Runs `f` on each stroke (a contiguous run of one id) and joins the results.
-fn per_stroke<T>(
-    points: &[[f64; 3]],
-    strokes: &[u16],
-    mut f: impl FnMut(&[[f64; 3]]) -> Vec<T>,
+/// Runs `f` on each stroke (`lengths` of consecutive items), the strokes spread over the
+/// cores, and joins the results in stroke order: a stroke's result is its own whatever the
+/// number of threads.
+fn per_stroke<P: Sync, T: Send>(
+    items: &[P],
+    lengths: &[usize],
+    f: impl Fn(&[P]) -> Vec<T> + Sync,
 ) -> Vec<T> {
-    let mut out = Vec::with_capacity(points.len());
     let mut start = 0;
-    for len in stroke_lengths(strokes) {
-        let end = (start + len).min(points.len());
-        out.extend(f(points.get(start..end).unwrap_or(&[])));
-        start = end;
-    }
+    let strokes: Vec<&[P]> = lengths
+        .iter()
+        .map(|len| {
+            let end = (start + len).min(items.len());
+            let stroke = items.get(start..end).unwrap_or(&[]);
+            start = end;
+            stroke
+        })
+        .collect();
+    let results: Vec<Vec<T>> = strokes.into_par_iter().map(&f).collect();
+    let mut out = Vec::with_capacity(items.len());
+    results.into_iter().for_each(|r| out.extend(r));
     out
 }
 
 /// Lengths of the runs of equal stroke ids.
 pub(crate) fn stroke_lengths(strokes: &[u16]) -> Vec<usize> {
-    strokes.chunk_by(|a, b| a == b).map(<[u16]>::len).collect()
+    stroke_lengths_of(strokes.iter().copied())
 }
 
-pub(crate) fn relative_to_first(points: &[[f64; 3]]) -> Vec<[f64; 3]> {
-    let origin = points.first().copied().unwrap_or([0.0; 3]);
-    points.iter().map(|p| sub(*p, origin)).collect()
+/// Lengths of the runs of equal stroke ids.
+fn stroke_lengths_of(strokes: impl Iterator<Item = u16>) -> Vec<usize> {
+    let mut lengths: Vec<usize> = Vec::new();
+    let mut last = None;
+    for stroke in strokes {
+        match lengths.last_mut() {
+            Some(len) if last == Some(stroke) => *len += 1,
+            _ => lengths.push(1),
+        }
+        last = Some(stroke);
+    }
+    lengths
+}
+
+/// The points relative to the first.
+pub(crate) fn relative_to_first(mut points: impl Iterator<Item = [f64; 3]>) -> Vec<[f64; 3]> {
+    let Some(origin) = points.next() else {
+        return Vec::new();
+    };
+    std::iter::once([0.0; 3])
+        .chain(points.map(|p| sub(p, origin)))
+        .collect()
 }
 
 pub(crate) fn arc_lengths(points: &[[f64; 3]]) -> Vec<f64> {
