@@ -2,7 +2,7 @@
 //! quaternion w-first, one row per waypoint, strokes in order. A missing `segment` column means
 //! "segment it for me"; missing distance columns mean "no skeleton node tagged" (`inf`).
 
-use crate::text::{self, fields, quoted, Cells, Columns, Text};
+use crate::text::{self, fields, quoted, Cells, Columns, Line};
 use crate::FileError;
 use knack_core::{Proximity, Quat, SegmentClass, Vec3, Waypoint, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
@@ -254,7 +254,7 @@ fn parse_segment(cell: &[u8]) -> Result<SegmentClass, String> {
 #[inline(always)]
 fn push_pose(
     columns: &mut Columns<7>,
-    line: &mut Text,
+    line: &mut Line,
     position: &Vec3,
     orientation: &Quat,
     stroke: u16,
@@ -277,7 +277,7 @@ fn tagged_near(mut proximities: impl Iterator<Item = Proximity>) -> bool {
 }
 
 /// Appends `,edge,crossing` distances, `inf` where infinite.
-pub(crate) fn push_distances(columns: &mut Columns<2>, line: &mut Text, p: &Proximity) {
+pub(crate) fn push_distances(columns: &mut Columns<2>, line: &mut Line, p: &Proximity) {
     for (k, d) in [p.edge, p.crossing].into_iter().enumerate() {
         line.push(b',');
         if d.is_finite() {
@@ -299,14 +299,20 @@ pub fn write_tagged(w: &mut dyn Write, waypoints: &[Waypoint]) -> std::io::Resul
     text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
-            out.start_line();
-            push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
-            out.push(b',');
-            out.push_short(p.segment.name().as_bytes());
+            let mut line = out.line();
+            push_pose(
+                &mut columns,
+                &mut line,
+                &p.position,
+                &p.orientation,
+                p.stroke,
+            );
+            line.push(b',');
+            line.push_short(p.segment.name().as_bytes());
             if layout.distances {
-                push_distances(&mut near, out, &p.proximity);
+                push_distances(&mut near, &mut line, &p.proximity);
             }
-            out.push(b'\n');
+            line.push(b'\n');
         }
     })
 }
@@ -322,12 +328,18 @@ pub fn write_planned(w: &mut dyn Write, waypoints: &[PlannedWaypoint]) -> std::i
     text::Formatter::default().write(w, waypoints, |piece, out| {
         let (mut columns, mut near) = (Columns::default(), Columns::default());
         for p in piece {
-            out.start_line();
-            push_pose(&mut columns, out, &p.position, &p.orientation, p.stroke);
+            let mut line = out.line();
+            push_pose(
+                &mut columns,
+                &mut line,
+                &p.position,
+                &p.orientation,
+                p.stroke,
+            );
             if layout.distances {
-                push_distances(&mut near, out, &p.proximity);
+                push_distances(&mut near, &mut line, &p.proximity);
             }
-            out.push(b'\n');
+            line.push(b'\n');
         }
     })
 }
@@ -440,8 +452,8 @@ mod tests {
         let mut one = String::from(text.lines().next().unwrap());
         one.push('\n');
         for w in &waypoints {
-            let mut line = Text::default();
-            line.start_line();
+            let mut text = crate::text::Text::default();
+            let mut line = text.line();
             push_pose(
                 &mut Columns::default(),
                 &mut line,

@@ -500,11 +500,10 @@ const NUMBER: usize = 24;
 /// The longest line a writer builds: sixteen numbers, their commas and a class name.
 const LINE: usize = 16 * (NUMBER + 1) + 32;
 
-/// Text being formatted, written in place by fixed-size copies at a cursor into a buffer kept
-/// at least a [`LINE`] longer than the cursor ([`Text::start_line`]): appending each field to
-/// a `Vec` costs a capacity check and a length update a field, a number's text of its own
-/// length a call to `memcpy`, and a line built elsewhere a copy that waits on its own stores.
-/// The buffer is kept from block to block, so it is zeroed once.
+/// Text being formatted, a [`Line`] at a time, in place in a buffer kept from block to block (so
+/// it is zeroed once): appending each field to a `Vec` costs a capacity check and a length
+/// update a field, a number's text of its own length a call to `memcpy`, and a line built
+/// elsewhere a copy that waits on its own stores.
 #[derive(Default)]
 pub struct Text {
     bytes: Vec<u8>,
@@ -512,15 +511,52 @@ pub struct Text {
 }
 
 impl Text {
-    /// Makes room for one more line: call it before each.
+    /// The next line, written at the end of the text (it is kept when the line is dropped).
     #[inline(always)]
-    pub fn start_line(&mut self) {
+    pub fn line(&mut self) -> Line<'_> {
         if self.bytes.len() < self.len + LINE {
             let room = (self.len + LINE).max(2 * self.bytes.len());
             self.bytes.resize(room, 0);
         }
+        let Text { bytes, len } = self;
+        let window = &mut bytes[*len..*len + LINE];
+        Line {
+            bytes: window
+                .try_into()
+                .unwrap_or_else(|_| unreachable!("LINE bytes")),
+            len: 0,
+            text_len: len,
+        }
     }
 
+    /// The text so far.
+    pub fn as_bytes(&self) -> &[u8] {
+        &self.bytes[..self.len]
+    }
+
+    /// Empties the text, keeping its buffer.
+    pub fn clear(&mut self) {
+        self.len = 0;
+    }
+}
+
+/// One line being written into a [`Text`] by fixed-size copies at a cursor, in a window of
+/// [`LINE`] bytes of its own: the window and the cursor stay in registers, where writing through
+/// the text's own buffer and length reloads both at every field. The line joins the text when
+/// it is dropped.
+pub struct Line<'a> {
+    bytes: &'a mut [u8; LINE],
+    len: usize,
+    text_len: &'a mut usize,
+}
+
+impl Drop for Line<'_> {
+    fn drop(&mut self) {
+        *self.text_len += self.len;
+    }
+}
+
+impl Line<'_> {
     /// Appends one byte (a comma, a newline).
     #[inline(always)]
     pub fn push(&mut self, b: u8) {
@@ -566,14 +602,9 @@ impl Text {
         self.push_short(itoa::Buffer::new().format(n).as_bytes());
     }
 
-    /// The text so far.
+    /// The line so far.
     pub fn as_bytes(&self) -> &[u8] {
         &self.bytes[..self.len]
-    }
-
-    /// Empties the text, keeping its buffer.
-    pub fn clear(&mut self) {
-        self.len = 0;
     }
 }
 
@@ -619,7 +650,7 @@ fn copy_short(to: &mut [u8], t: &[u8]) -> usize {
 }
 
 /// Formats numbers column by column, reusing a column's text while its value repeats (a path's
-/// height, the tool's orientation along a straight): the same bytes as [`Text::push_f32`].
+/// height, the tool's orientation along a straight): the same bytes as [`Line::push_f32`].
 pub struct Columns<const N: usize> {
     last: [(u32, [u8; NUMBER], usize); N],
 }
@@ -634,9 +665,9 @@ impl<const N: usize> Default for Columns<N> {
 }
 
 impl<const N: usize> Columns<N> {
-    /// Appends `x` as column `k` would: [`Text::push_f32`]'s text.
+    /// Appends `x` as column `k` would: [`Line::push_f32`]'s text.
     #[inline(always)]
-    pub fn push_f32(&mut self, k: usize, out: &mut Text, x: f32) {
+    pub fn push_f32(&mut self, k: usize, out: &mut Line, x: f32) {
         let Some((bits, text, len)) = self.last.get_mut(k) else {
             return out.push_f32(x);
         };
@@ -653,7 +684,7 @@ impl<const N: usize> Columns<N> {
     }
 }
 
-/// Writes tick counts as seconds at one rate, as [`Text::push_f64`] would write
+/// Writes tick counts as seconds at one rate, as [`Line::push_f64`] would write
 /// `tick / rate_hz`. When the rate divides a power of ten (1 kHz, 500 Hz, 10 kHz ...), the
 /// quotient is a short exact decimal, which is also the shortest text of the nearest f64: it
 /// is written from integers.
@@ -678,7 +709,7 @@ impl Seconds {
 
     /// Appends `tick`'s time in seconds.
     #[inline(always)]
-    pub fn push(&self, line: &mut Text, tick: u64) {
+    pub fn push(&self, line: &mut Line, tick: u64) {
         let scaled = self.exact.and_then(|(places, per_tick)| {
             let n = tick.checked_mul(per_tick)?;
             // Exact decimals of up to 15 digits are their nearest f64's shortest text.
@@ -777,20 +808,20 @@ mod tests {
             let x = f32::from_bits(state as u32);
             let y = f64::from_bits(state);
             if x.is_finite() {
-                out.clear();
-                out.start_line();
-                out.push_f32(x);
-                assert!(!out.as_bytes().ends_with(b".0"));
-                let back = parse_f32(out.as_bytes()).map(f32::to_bits);
+                let mut line = out.line();
+                line.push_f32(x);
+                assert!(!line.as_bytes().ends_with(b".0"));
+                let back = parse_f32(line.as_bytes()).map(f32::to_bits);
                 assert_eq!(back, Some(x.to_bits()));
             }
             if y.is_finite() {
                 out.clear();
-                out.start_line();
-                out.push_f64(y);
-                let back = parse_f64(out.as_bytes()).map(f64::to_bits);
+                let mut line = out.line();
+                line.push_f64(y);
+                let back = parse_f64(line.as_bytes()).map(f64::to_bits);
                 assert_eq!(back, Some(y.to_bits()));
             }
+            out.clear();
         }
     }
 
@@ -848,16 +879,17 @@ mod tests {
         for i in 0..10_000u32 {
             let x = if i % 7 < 4 { 0.15 } else { i as f32 * 1.37e-3 };
             let y = f32::from_bits(i.wrapping_mul(2_654_435_761) & 0x7f7f_ffff);
-            a.start_line();
-            cols.push_f32(0, &mut a, x);
-            a.push(b',');
-            cols.push_f32(1, &mut a, y);
-            a.push(b'\n');
-            b.start_line();
-            b.push_f32(x);
-            b.push(b',');
-            b.push_f32(y);
-            b.push(b'\n');
+            let mut line = a.line();
+            cols.push_f32(0, &mut line, x);
+            line.push(b',');
+            cols.push_f32(1, &mut line, y);
+            line.push(b'\n');
+            drop(line);
+            let mut line = b.line();
+            line.push_f32(x);
+            line.push(b',');
+            line.push_f32(y);
+            line.push(b'\n');
         }
         assert_eq!(a.as_bytes(), b.as_bytes());
         let ticks = [
@@ -892,10 +924,8 @@ mod tests {
             let seconds = Seconds::at(rate);
             for tick in ticks.into_iter().chain([u64::MAX / 3, u64::MAX]) {
                 let (mut fast, mut plain) = (Text::default(), Text::default());
-                fast.start_line();
-                plain.start_line();
-                seconds.push(&mut fast, tick);
-                plain.push_f64(tick as f64 / f64::from(rate));
+                seconds.push(&mut fast.line(), tick);
+                plain.line().push_f64(tick as f64 / f64::from(rate));
                 let std = format!("{}", tick as f64 / f64::from(rate));
                 assert_eq!(
                     String::from_utf8_lossy(fast.as_bytes()),

@@ -7,7 +7,7 @@
 //! A demonstration is read from any CSV whose first columns are `t,x,y,z,qw,qx,qy,qz`
 //! (knack's own trajectory CSV qualifies; further columns are ignored).
 
-use crate::text::{fields, quoted, Cells, Columns, Seconds, Text};
+use crate::text::{fields, quoted, Cells, Columns, Line, Seconds};
 use crate::FileError;
 use knack_core::{Output, Proximity, Quat, SegmentClass, Vec3, UNIT_QUATERNION_TOLERANCE};
 use nalgebra::Quaternion;
@@ -291,12 +291,12 @@ impl<W: Write> TrajectoryWriter<W> {
         formatter.write(out, rows, |piece, out| {
             let (mut columns, mut near) = (Columns::<12>::default(), Columns::<2>::default());
             for r in piece {
-                out.start_line();
-                push_row(&mut columns, out, r, &seconds);
+                let mut line = out.line();
+                push_row(&mut columns, &mut line, r, &seconds);
                 if distances {
-                    crate::path_csv::push_distances(&mut near, out, &r.proximity);
+                    crate::path_csv::push_distances(&mut near, &mut line, &r.proximity);
                 }
-                out.push(b'\n');
+                line.push(b'\n');
             }
         })
     }
@@ -358,7 +358,7 @@ impl<W: Write + Send> TrajectoryWriter<W> {
 }
 
 #[inline(always)]
-fn push_row(columns: &mut Columns<12>, line: &mut Text, r: &Row, seconds: &Seconds) {
+fn push_row(columns: &mut Columns<12>, line: &mut Line, r: &Row, seconds: &Seconds) {
     seconds.push(line, r.tick);
     let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
     for (k, v) in values.chain([&r.speed]).enumerate() {
