@@ -22,6 +22,7 @@ fn main() -> anyhow::Result<()> {
         demos_per_object: 10,
         recording: Default::default(),
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     let started = Instant::now();
     let summary = generate(&spec, &dir, &|_| {})?;

@@ -508,6 +508,7 @@ mod tests {
         let fast = Pace {
             nominal_speed: 0.5,
             lookahead: 0.05,
+            ..pace()
         };
         let mut tried = 0;
         while tried < 60 {

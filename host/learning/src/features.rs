@@ -13,7 +13,17 @@
 //! | `lean` | the tool axis's component along the direction of travel (the sine of the lean an orientation rule sets; positive when the axis leans forwards) |
 //! | `turn` | the angle between this step's direction of travel and the previous step's, radians |
 //! | `spin` | the angle the tool turns through over the step, radians (about any axis) |
+//! | `reach` | the robot's lookahead over ten [`SAMPLE_SPACING`]s (how far ahead of the tool a segment's rules start) |
+//! | `damping_ratio` | the linear response's damping ratio, (body damping + `kd_linear`) / (2 √(`kp_linear` · mass)) |
+//! | `tilt_rate` | the tool's angular natural frequency, √(`kp_angular` / inertia about a tilt axis), times ten time scales |
+//! | `tilt_damping_ratio` | the angular response's damping ratio |
+//! | `edge_near`, `crossing_near` | the distance to the nearest edge / crossing node of the workpiece's skeleton, over [`NEAR_RANGE`], capped at 1 |
 //! | `corner` | 1 where the segmentation of the demonstration's own positions calls the point the robot's lookahead ahead of the step a corner (the controller applies a corner's rules while its lookahead point is on it) |
+//!
+//! The four robot columns are the same on every step: what is left of the robot's dynamics once
+//! its pace is divided out (its length and its two responses, in the path's own length and
+//! time), so a model trained on many robots can tell how each one answers a rule
+//! (MODELS.md "Between robots"). They follow from the robot alone, not the recording.
 //!
 //! Dividing by the robot's own speed and time scale makes the same demonstration at another
 //! pace, on a robot that is that much faster, give the same features; reading only lengths,
@@ -29,7 +39,7 @@ use knack_geometry::Segmenter;
 /// Distance travelled between two resampled points, metres.
 pub const SAMPLE_SPACING: f32 = 0.004;
 /// Width of a feature vector.
-pub const FEATURES: usize = 8;
+pub const FEATURES: usize = 12;
 /// The feature names, in column order (the model's metadata and the dataset manifest carry them).
 pub const FEATURE_NAMES: [&str; FEATURES] = [
     "log_time",
@@ -37,6 +47,10 @@ pub const FEATURE_NAMES: [&str; FEATURES] = [
     "lean",
     "turn",
     "spin",
+    "reach",
+    "damping_ratio",
+    "tilt_rate",
+    "tilt_damping_ratio",
     "edge_near",
     "crossing_near",
     "corner",
@@ -54,19 +68,60 @@ pub const LEAN: usize = 2;
 pub const TURN: usize = 3;
 /// The column of the distance to the nearest edge node of the workpiece's skeleton, over
 /// [`NEAR_RANGE`] and capped at 1 (1 where there is none); the crossing's follows it.
-pub const EDGE_NEAR: usize = 5;
+pub const EDGE_NEAR: usize = 9;
 /// The column of the corner flag (1 on steps the segmentation calls corners, else 0), the last.
-pub const CORNER_FLAG: usize = 7;
+pub const CORNER_FLAG: usize = 11;
+/// The first of the four robot columns (`reach` to `tilt_damping_ratio`).
+pub const ROBOT: usize = 5;
 
-/// What a demonstration is measured against, from the robot it ran on: its nominal speed, and
-/// its lookahead (the controller applies a segment's rules while its lookahead point is on it,
-/// so the corner flag is the class `lookahead` ahead of the tool).
+/// What a demonstration is measured against, from the robot it ran on: its nominal speed, its
+/// lookahead (the controller applies a segment's rules while its lookahead point is on it,
+/// so the corner flag is the class `lookahead` ahead of the tool), and how its body answers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Pace {
     /// Metres per second (`ControlParams::nominal_speed`).
     pub nominal_speed: f32,
     /// Metres (`ControlParams::lookahead`).
     pub lookahead: f32,
+    /// The linear and angular responses: damping ratio, angular natural frequency (rad/s),
+    /// angular damping ratio.
+    pub response: Response,
+}
+
+/// How a robot's body answers its controller, the part of its dynamics that dividing by its
+/// pace leaves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Response {
+    /// (body damping + `kd_linear`) / (2 √(`kp_linear` · mass)).
+    pub damping_ratio: f32,
+    /// √(`kp_angular` / inertia), the inertia the mean of the two axes a tilt turns about
+    /// (the tool's x and y), rad/s.
+    pub tilt_frequency: f32,
+    /// (body angular damping + `kd_angular`) / (2 √(`kp_angular` · inertia)).
+    pub tilt_damping_ratio: f32,
+}
+
+impl Response {
+    pub fn of(robot: &knack_core::ControlParams) -> Self {
+        let body = &robot.body;
+        let inertia = 0.5 * (body.inertia[0] + body.inertia[1]);
+        let ratio = |damping: f32, stiffness: f32, mass: f32| {
+            damping / (2.0 * (stiffness * mass).sqrt())
+        };
+        Self {
+            damping_ratio: ratio(
+                body.linear_damping + robot.kd_linear,
+                robot.kp_linear,
+                body.mass,
+            ),
+            tilt_frequency: (robot.kp_angular / inertia).sqrt(),
+            tilt_damping_ratio: ratio(
+                body.angular_damping + robot.kd_angular,
+                robot.kp_angular,
+                inertia,
+            ),
+        }
+    }
 }
 
 impl Pace {
@@ -74,13 +129,31 @@ impl Pace {
         Self {
             nominal_speed: robot.nominal_speed(),
             lookahead: robot.lookahead,
+            response: Response::of(robot),
         }
     }
 
-    /// The same robot `k` times as fast.
+    /// The four robot columns of every feature row (`reach` to `tilt_damping_ratio`): the
+    /// same for the same robot at any pace ([`Self::faster`]).
+    pub fn robot_columns(&self) -> [f64; 4] {
+        let r = &self.response;
+        let ten = 10.0 * f64::from(SAMPLE_SPACING);
+        [
+            f64::from(self.lookahead) / ten,
+            f64::from(r.damping_ratio),
+            f64::from(r.tilt_frequency) * 10.0 * self.time_scale(),
+            f64::from(r.tilt_damping_ratio),
+        ]
+    }
+
+    /// The same robot `k` times as fast: its speed times `k`, its time constants over `k`.
     pub fn faster(self, k: f32) -> Self {
         Self {
             nominal_speed: self.nominal_speed * k,
+            response: Response {
+                tilt_frequency: self.response.tilt_frequency * k,
+                ..self.response
+            },
             ..self
         }
     }
@@ -217,6 +290,7 @@ pub fn features(samples: &[Sample], pace: Pace, skeleton: &Skeleton) -> Vec<[f32
         let d = nalgebra::Vector3::from([0, 1, 2].map(|k| b[k] - a[k]));
         d / d.norm().max(1e-12)
     };
+    let [reach, damping, tilt_rate, tilt_damping] = pace.robot_columns();
     let mut previous = None;
     samples
         .windows(2)
@@ -238,6 +312,10 @@ pub fn features(samples: &[Sample], pace: Pace, skeleton: &Skeleton) -> Vec<[f32
                 axis.dot(&u),
                 turn,
                 spin(a, b),
+                reach,
+                damping,
+                tilt_rate,
+                tilt_damping,
                 near(i, 0),
                 near(i, 1),
                 corner,
@@ -376,7 +454,7 @@ mod tests {
             &kept,
             Pace {
                 nominal_speed: 0.02,
-                lookahead: 0.02,
+                ..Pace::of(&knack_core::ControlParams::default())
             },
             &Skeleton::default(),
         );
@@ -398,10 +476,17 @@ mod tests {
                 "half the time scale: {row:?}"
             );
             assert_eq!(
-                &row[LEAN..],
-                &[0.0, 0.0, 0.0, 1.0, 1.0, 0.0],
-                "straight, no lean, no spin, no node near"
+                &row[LEAN..ROBOT],
+                &[0.0, 0.0, 0.0],
+                "straight, no lean, no spin"
             );
+            assert_eq!(&row[EDGE_NEAR..], &[1.0, 1.0, 0.0], "no node near");
+            // The default robot: 20 mm ahead, damping ratio 1/√2, tilt √5 rad/s over 0.2 s
+            // (the time scale of a robot at 0.02 m/s), damping ratio 4 / (2 √20).
+            let expected = [0.5, 0.5f64.sqrt(), 5f64.sqrt() * 2.0, 0.2f64.sqrt()];
+            for (got, want) in row[ROBOT..EDGE_NEAR].iter().zip(expected) {
+                assert!((f64::from(*got) - want).abs() < 1e-6, "robot columns {row:?}");
+            }
         }
     }
 }

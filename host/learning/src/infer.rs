@@ -583,24 +583,32 @@ fn proximity_rule(class: usize, factor: f32, threshold: f32) -> Rule {
     )
 }
 
-/// The feature columns a model reads, by index into [`FEATURE_NAMES`]: all of them for a model
-/// with the proximity head, this build's but the node distances for one without (0.9.0's).
+/// The feature columns a model reads, by index into [`FEATURE_NAMES`], from the names its
+/// metadata lists: this build's, or an earlier build's fewer (0.9.0's without the node
+/// distances, 0.10's without the robot columns), in this build's order. A name this build does
+/// not compute is refused, as is a model without the node distances that has a proximity head.
 fn feature_columns(names: &str, proximity: bool) -> Result<Vec<usize>, String> {
-    let wanted: Vec<&str> = FEATURE_NAMES
-        .iter()
-        .copied()
-        .filter(|n| proximity || !n.ends_with("_near"))
-        .collect();
-    if names != wanted.join(",") {
+    let columns: Vec<usize> = names
+        .split(',')
+        .map(|name| {
+            FEATURE_NAMES
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| format!("feature {name:?} is not one this build computes ({})", FEATURE_NAMES.join(",")))
+        })
+        .collect::<Result<_, _>>()?;
+    let ordered = columns.windows(2).all(|w| w[0] < w[1]);
+    let near = names.split(',').filter(|n| n.ends_with("_near")).count();
+    let core = ["log_time", "speed", "lean", "turn", "spin", "corner"];
+    let has_core = core.iter().all(|c| names.split(',').any(|n| n == *c));
+    if !ordered || !has_core || (proximity && near != 2) {
         return Err(format!(
-            "features {names:?}, expected {:?}",
-            wanted.join(",")
+            "features {names:?}, expected {:?} or a subset of it in its order that has {core:?}{}",
+            FEATURE_NAMES.join(","),
+            if proximity { " and both node distances" } else { "" }
         ));
     }
-    Ok(wanted
-        .iter()
-        .filter_map(|w| FEATURE_NAMES.iter().position(|n| n == w))
-        .collect())
+    Ok(columns)
 }
 
 fn run_error(e: TractError) -> ModelError {
@@ -680,5 +688,26 @@ mod tests {
             "{fast:?}"
         );
         assert_eq!(seen.unusual(&steps(20, 0.01)).len(), 2);
+    }
+
+    /// Invariant: the names of this build's, 0.10's and 0.9.0's models pick the columns they
+    /// name; a name out of order, an unknown one, a missing core column or a proximity head
+    /// without its node distances is refused.
+    #[test]
+    fn a_model_reads_the_columns_its_metadata_names() {
+        let all = FEATURE_NAMES.join(",");
+        assert_eq!(feature_columns(&all, true), Ok((0..FEATURES).collect()));
+        let v010 = "log_time,speed,lean,turn,spin,edge_near,crossing_near,corner";
+        assert_eq!(feature_columns(v010, true), Ok(vec![0, 1, 2, 3, 4, 9, 10, 11]));
+        let v090 = "log_time,speed,lean,turn,spin,corner";
+        assert_eq!(feature_columns(v090, false), Ok(vec![0, 1, 2, 3, 4, 11]));
+        for bad in [
+            "speed,log_time,lean,turn,spin,corner",
+            "log_time,speed,lean,turn,spin,corner,colour",
+            "log_time,speed,lean,turn,corner",
+        ] {
+            assert!(feature_columns(bad, false).is_err(), "{bad}");
+        }
+        assert!(feature_columns(v090, true).is_err(), "a proximity head needs the distances");
     }
 }

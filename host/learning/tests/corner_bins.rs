@@ -20,6 +20,7 @@ fn every_corner_rule_of_a_demonstration_with_a_corner_is_counted_once() {
         demos_per_object: 3,
         recording: Default::default(),
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     generate(&spec, dir.path(), &|_| {}).unwrap();
     let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/window.onnx");

@@ -19,6 +19,7 @@ fn run_recorded(family: Family, threads: usize, dir: &std::path::Path, recording
         demos_per_object: 3,
         recording,
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

@@ -113,6 +113,7 @@ fn generate(parts: &Path, out: &Path, threads: usize) {
         demos_per_object: 3,
         recording: Default::default(),
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -353,6 +354,7 @@ fn a_path_in_millimetres_is_refused_by_name_until_its_unit_is_given() {
         demos_per_object: 1,
         recording: Default::default(),
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     generate_from(&spec, out.path(), &|_| {}).unwrap();
     assert_eq!(manifest(out.path())["spec"]["units"], "mm");
@@ -370,6 +372,7 @@ fn too_few_objects_for_the_parts_is_refused_and_nothing_is_written() {
         demos_per_object: 3,
         recording: Default::default(),
         robot: knack_core::ControlParams::default(),
+        vary_robot: false,
     };
     let text = generate_from(&spec, out.path(), &|_| {})
         .unwrap_err()

@@ -61,7 +61,10 @@ fn features_do_not_depend_on_pose() {
     poses.extend((0..6).map(|i| (format!("uniform {i}"), ScenePose::uniform(&mut rng))));
     // Positions are single precision: at 20 m a coordinate is good to 2 µm, a 4 mm step's
     // direction to 1e-3 rad.
-    let tolerance = [5e-3, 5e-3, 5e-3, 5e-3, 5e-3, 0.04, 0.04, 1.0];
+    // The robot columns are the robot's own: the same in any pose, exactly.
+    let tolerance = [
+        5e-3, 5e-3, 5e-3, 5e-3, 5e-3, 0.0, 0.0, 0.0, 0.0, 0.04, 0.04, 1.0,
+    ];
     for (demo, mesh) in demonstrations(1) {
         let base = features(&demo, pace, &mesh_skeleton(&mesh));
         for (name, pose) in &poses {
@@ -105,7 +108,8 @@ fn features_do_not_depend_on_pace() {
 }
 
 /// Invariant (that it can fail): a declared pace that is wrong shifts the time and speed
-/// columns, and only those.
+/// columns, and only those (the robot columns, its lookahead and its responses in its own time
+/// scale, by float rounding at most).
 #[test]
 fn a_wrong_pace_shows() {
     let robot = ControlParams::default();
@@ -116,5 +120,5 @@ fn a_wrong_pace_shows() {
     let (worst, _) = differences(&right, &wrong);
     assert!((worst[0] - 1.2f32.ln()).abs() < 1e-4, "{worst:?}");
     assert!(worst[1] > 0.1, "{worst:?}");
-    assert!(worst[2..].iter().all(|&d| d == 0.0), "{worst:?}");
+    assert!(worst[2..].iter().all(|&d| d <= 1e-6), "{worst:?}");
 }

@@ -35,6 +35,11 @@ pub struct Args {
     demos_per_object: u64,
     #[command(flatten)]
     robot: crate::args::RobotArg,
+    /// Each demonstration runs on a robot of its own, drawn around --robot's (its rate and
+    /// limits kept; lookahead, pace, body and gains drawn: docs/cli.md), for a model that
+    /// meets any robot.
+    #[arg(long)]
+    vary_robot: bool,
     #[command(flatten)]
     device: Device,
     /// Dataset folder to write (made if missing; the four files in it are replaced).
@@ -136,6 +141,7 @@ fn on_family(args: &Args, family: Family) -> Result<Summary> {
         demos_per_object: args.demos_per_object as usize,
         recording: args.device.recording(&robot)?,
         robot,
+        vary_robot: args.vary_robot,
     };
     Ok(with_progress(args.count, |progress| {
         generate(&spec, &args.out, progress)
@@ -156,6 +162,7 @@ fn on_parts(args: &Args, folder: &std::path::Path) -> Result<(Summary, String)> 
         demos_per_object: args.demos_per_object as usize,
         recording: args.device.recording(&robot)?,
         robot,
+        vary_robot: args.vary_robot,
     };
     let summary = with_progress(args.count, |progress| {
         generate_from(&spec, &args.out, progress)

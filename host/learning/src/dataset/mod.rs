@@ -9,11 +9,13 @@
 
 pub mod parts;
 mod read;
+mod robots;
 mod rules;
 mod write;
 
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
+pub use robots::Robots;
 pub use rules::{draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
 
@@ -31,7 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 7;
+pub const GENERATOR_VERSION: u32 = 8;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -42,12 +44,22 @@ pub struct Spec {
     pub demos_per_object: usize,
     /// The robot the demonstrations are simulated on.
     pub robot: ControlParams,
+    /// Each demonstration runs on a robot of its own, drawn around `robot` ([`Robots`]).
+    pub vary_robot: bool,
     /// How each demonstration is recorded (the manifest's `recording`).
     #[serde(skip)]
     pub recording: Recording,
 }
 
 impl Spec {
+    /// The robots the demonstrations run on.
+    pub fn robots(&self) -> Robots {
+        Robots {
+            base: self.robot,
+            varied: self.vary_robot,
+        }
+    }
+
     /// Workpieces the dataset draws.
     pub fn objects(&self) -> usize {
         objects_for(self.count, self.demos_per_object)
@@ -75,8 +87,8 @@ pub(crate) trait Draw: Sync {
     fn objects(&self) -> usize;
     fn demos_on(&self, index: usize) -> usize;
     fn seed(&self) -> u64;
-    /// The robot the demonstrations are simulated on.
-    fn robot(&self) -> ControlParams;
+    /// The robots the demonstrations are simulated on.
+    fn robots(&self) -> Robots;
     fn recording(&self) -> Recording;
     fn object(&self, index: usize, cloud: &CloudSpec) -> Result<Object, DatasetError>;
     /// The manifest's `spec`, and any keys it adds (each object's part, for user parts), given
@@ -97,8 +109,8 @@ impl Draw for Spec {
         self.seed
     }
 
-    fn robot(&self) -> ControlParams {
-        self.robot
+    fn robots(&self) -> Robots {
+        Spec::robots(self)
     }
 
     fn recording(&self) -> Recording {
@@ -221,7 +233,7 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let demos = demos(
         &path,
         &mesh_skeleton(&part.mesh),
-        (spec.robot, spec.recording),
+        (spec.robots(), spec.recording),
         spec.demos_on(index),
         (spec.seed, index, nodes),
     )?;
@@ -234,31 +246,43 @@ pub fn mesh_skeleton(mesh: &Mesh) -> Skeleton {
     Skeleton::of_mesh(mesh, SKELETON_CELL).unwrap_or_default()
 }
 
-/// `count` demonstrations on `path` of object `index` of the dataset seeded `seed`, by `robot`
-/// as `recording` records them, each with rules drawn from the object's rule stream in turn
-/// (a proximity rule, for a part with `nodes` of the types `[edge, crossing]`, from a stream
-/// of its own) and its recording noise from another (so the rules do not depend on it); the
-/// features read `skeleton`.
+/// `count` demonstrations on `path` of object `index` of the dataset seeded `seed`, by
+/// `robots` as `recording` records them, each with rules drawn from the object's rule stream
+/// in turn (a proximity rule, for a part with `nodes` of the types `[edge, crossing]`, from a
+/// stream of its own), its recording noise from another and its robot, where they vary, from
+/// a third (so the rules do not depend on either); the features read `skeleton`.
 fn demos(
     path: &HostPath,
     skeleton: &Skeleton,
-    (robot, recording): (ControlParams, Recording),
+    (robots, recording): (Robots, Recording),
     count: usize,
     (seed, index, nodes): (u64, usize, [bool; 2]),
 ) -> Result<Vec<Demo>, DatasetError> {
     let mut rng = ChaCha8Rng::seed_from_u64(mix(seed, index, 2));
     let mut near = ChaCha8Rng::seed_from_u64(mix(seed, index, 6));
+    let mut drawn = ChaCha8Rng::seed_from_u64(mix(seed, index, 7));
     let noise = mix(seed, index, 4);
+    let fail = |what: String| DatasetError::Object {
+        object: index,
+        what,
+    };
     (0..count)
         .map(|k| {
             let [velocity, orientation] = draw_rules(&mut rng);
             let rules = [velocity, orientation, draw_proximity(&mut near, nodes)];
-            let set = RuleSet::new(&rules).map_err(|e| DatasetError::Object {
-                object: index,
-                what: e.to_string(),
-            })?;
+            let set = RuleSet::new(&rules).map_err(|e| fail(e.to_string()))?;
+            let robot = robots.next(&mut drawn).map_err(fail)?;
             let recorder = recording.recorder(robot.rate_hz, mix(noise, k, 5));
-            let samples = demonstrate_recorded(path, &set, robot, recorder)?;
+            let samples = demonstrate_recorded(path, &set, robot, recorder).map_err(|e| {
+                match robots.varied {
+                    // A drawn robot is not in any file: name it.
+                    true => fail(format!(
+                        "demonstration {k}, rules {rules:?}, on the drawn robot {}: {e}",
+                        serde_json::json!(robot)
+                    )),
+                    false => e.into(),
+                }
+            })?;
             Ok(Demo {
                 features: features(&samples, Pace::of(&robot), skeleton),
                 rules,

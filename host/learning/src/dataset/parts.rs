@@ -54,6 +54,8 @@ pub struct PartsSpec<'a> {
     pub demos_per_object: usize,
     /// The robot the demonstrations are simulated on.
     pub robot: ControlParams,
+    /// Each demonstration runs on a robot of its own, drawn around `robot`.
+    pub vary_robot: bool,
     /// How each demonstration is recorded.
     pub recording: Recording,
 }
@@ -336,8 +338,11 @@ impl Draw for PartsSpec<'_> {
         self.seed
     }
 
-    fn robot(&self) -> ControlParams {
-        self.robot
+    fn robots(&self) -> super::Robots {
+        super::Robots {
+            base: self.robot,
+            varied: self.vary_robot,
+        }
     }
 
     fn recording(&self) -> Recording {
@@ -352,7 +357,7 @@ impl Draw for PartsSpec<'_> {
         let made = demos(
             &part.path,
             &super::mesh_skeleton(&part.mesh),
-            (self.robot, self.recording),
+            (self.robots(), self.recording),
             self.demos_on(index),
             (self.seed, index, [false; 2]),
         );
@@ -375,6 +380,7 @@ impl Draw for PartsSpec<'_> {
             "seed": self.seed,
             "demos_per_object": self.demos_per_object,
             "robot": self.robot,
+            "vary_robot": self.vary_robot,
             "units": match self.parts.units {
                 Some(Units::Millimetres) => "mm",
                 _ => "m",

@@ -183,13 +183,18 @@ fn spread(variance: f64) -> f64 {
     }
 }
 
-/// A robot as manifests and model metadata carry it: its parameters, their fingerprint
-/// (`ControlParams::fingerprint`, 16 hex digits) and the nominal speed the features divide by.
-pub fn robot_entry(robot: &knack_core::ControlParams) -> serde_json::Value {
+/// The robots as manifests and model metadata carry them: the robot's parameters, their
+/// fingerprint (`ControlParams::fingerprint`, 16 hex digits), the nominal speed the features
+/// divide by, and whether each demonstration ran on a robot of its own drawn around it
+/// (`varied`; then the parameters are those it was drawn around, and each demonstration's
+/// features carry its own).
+pub fn robot_entry(robots: &super::Robots) -> serde_json::Value {
+    let robot = &robots.base;
     json!({
         "fingerprint": format!("{:016x}", robot.fingerprint()),
         "nominal_speed_m_s": robot.nominal_speed(),
         "params": robot,
+        "varied": robots.varied,
     })
 }
 
@@ -256,7 +261,7 @@ pub(crate) fn write_dataset(
         "generator": "knack generate",
         "generator_version": GENERATOR_VERSION,
         "knack_version": env!("CARGO_PKG_VERSION"),
-        "robot": robot_entry(&draw.robot()),
+        "robot": robot_entry(&draw.robots()),
         "recording": draw.recording(),
         "segmentation": format!("{:?}", Segmenter::default()),
         "sample_spacing_m": SAMPLE_SPACING,
