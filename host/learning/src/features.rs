@@ -105,9 +105,8 @@ impl Response {
     pub fn of(robot: &knack_core::ControlParams) -> Self {
         let body = &robot.body;
         let inertia = 0.5 * (body.inertia[0] + body.inertia[1]);
-        let ratio = |damping: f32, stiffness: f32, mass: f32| {
-            damping / (2.0 * (stiffness * mass).sqrt())
-        };
+        let ratio =
+            |damping: f32, stiffness: f32, mass: f32| damping / (2.0 * (stiffness * mass).sqrt());
         Self {
             damping_ratio: ratio(
                 body.linear_damping + robot.kd_linear,
@@ -485,7 +484,10 @@ mod tests {
             // (the time scale of a robot at 0.02 m/s), damping ratio 4 / (2 √20).
             let expected = [0.5, 0.5f64.sqrt(), 5f64.sqrt() * 2.0, 0.2f64.sqrt()];
             for (got, want) in row[ROBOT..EDGE_NEAR].iter().zip(expected) {
-                assert!((f64::from(*got) - want).abs() < 1e-6, "robot columns {row:?}");
+                assert!(
+                    (f64::from(*got) - want).abs() < 1e-6,
+                    "robot columns {row:?}"
+                );
             }
         }
     }

@@ -594,7 +594,12 @@ fn feature_columns(names: &str, proximity: bool) -> Result<Vec<usize>, String> {
             FEATURE_NAMES
                 .iter()
                 .position(|n| *n == name)
-                .ok_or_else(|| format!("feature {name:?} is not one this build computes ({})", FEATURE_NAMES.join(",")))
+                .ok_or_else(|| {
+                    format!(
+                        "feature {name:?} is not one this build computes ({})",
+                        FEATURE_NAMES.join(",")
+                    )
+                })
         })
         .collect::<Result<_, _>>()?;
     let ordered = columns.windows(2).all(|w| w[0] < w[1]);
@@ -605,7 +610,11 @@ fn feature_columns(names: &str, proximity: bool) -> Result<Vec<usize>, String> {
         return Err(format!(
             "features {names:?}, expected {:?} or a subset of it in its order that has {core:?}{}",
             FEATURE_NAMES.join(","),
-            if proximity { " and both node distances" } else { "" }
+            if proximity {
+                " and both node distances"
+            } else {
+                ""
+            }
         ));
     }
     Ok(columns)
@@ -698,7 +707,10 @@ mod tests {
         let all = FEATURE_NAMES.join(",");
         assert_eq!(feature_columns(&all, true), Ok((0..FEATURES).collect()));
         let v010 = "log_time,speed,lean,turn,spin,edge_near,crossing_near,corner";
-        assert_eq!(feature_columns(v010, true), Ok(vec![0, 1, 2, 3, 4, 9, 10, 11]));
+        assert_eq!(
+            feature_columns(v010, true),
+            Ok(vec![0, 1, 2, 3, 4, 9, 10, 11])
+        );
         let v090 = "log_time,speed,lean,turn,spin,corner";
         assert_eq!(feature_columns(v090, false), Ok(vec![0, 1, 2, 3, 4, 11]));
         for bad in [
@@ -708,6 +720,9 @@ mod tests {
         ] {
             assert!(feature_columns(bad, false).is_err(), "{bad}");
         }
-        assert!(feature_columns(v090, true).is_err(), "a proximity head needs the distances");
+        assert!(
+            feature_columns(v090, true).is_err(),
+            "a proximity head needs the distances"
+        );
     }
 }
