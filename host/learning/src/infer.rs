@@ -101,6 +101,39 @@ pub struct TrainedRobot {
     pub fingerprint: String,
     pub nominal_speed_m_s: f32,
     pub params: knack_core::ControlParams,
+    /// Each training demonstration ran on a robot of its own drawn around `params`
+    /// (`knack generate --vary-robot`; absent before generator 8: one robot).
+    #[serde(default)]
+    pub varied: bool,
+}
+
+impl TrainedRobot {
+    /// A warning when a model trained on this one robot is given a demonstration of a robot
+    /// that answers rules otherwise (any of the four robot columns more than 10 % apart),
+    /// naming both; `None` for a model trained on many robots.
+    pub fn warning(&self, pace: Pace) -> Option<String> {
+        if self.varied {
+            return None;
+        }
+        let trained = Pace::of(&self.params).robot_columns();
+        let given = pace.robot_columns();
+        let apart = trained
+            .iter()
+            .zip(&given)
+            .any(|(a, b)| (a - b).abs() > 0.1 * a.abs().max(b.abs()));
+        apart.then(|| {
+            format!(
+                "the model was trained on one robot (fingerprint {}), and the demonstration's robot answers rules otherwise (reach, damping ratio, tilt rate, tilt damping ratio {} against the model's {}): its answers may be off (MODELS.md \"Between robots\"); a model trained on many robots reads it (models/lshape_robots.onnx, models/window_robots.onnx)",
+                self.fingerprint,
+                columns(&given),
+                columns(&trained)
+            )
+        })
+    }
+}
+
+fn columns(c: &[f64; 4]) -> String {
+    c.map(|x| format!("{x:.2}")).join(" / ")
 }
 
 /// A workpiece's CAD embedding, as [`RuleModel::embed`] computed it.
@@ -388,6 +421,7 @@ impl RuleModel {
         }
         let mut warnings = noise.warnings();
         warnings.extend(pace_warning(&features, pace));
+        warnings.extend(self.robot.warning(pace));
         warnings.extend(part_warning(demo, cad));
         if let Some(seen) = &self.seen {
             warnings.extend(seen.unusual(&features));
@@ -724,5 +758,40 @@ mod tests {
             feature_columns(v090, true).is_err(),
             "a proximity head needs the distances"
         );
+    }
+
+    /// Invariant: a one-robot model warns of a demonstration's robot whose columns are more
+    /// than 10 % from its own (the paint-line preset against the default), naming both, and not
+    /// of its own robot at any pace; a many-robot model warns of none.
+    #[test]
+    fn a_one_robot_model_names_another_robot() {
+        let default = knack_core::ControlParams::default();
+        let trained = TrainedRobot {
+            fingerprint: format!("{:016x}", default.fingerprint()),
+            nominal_speed_m_s: default.nominal_speed(),
+            params: default,
+            varied: false,
+        };
+        for k in [0.25, 1.0, 4.0] {
+            assert_eq!(
+                trained.warning(Pace::of(&default).faster(k)),
+                None,
+                "pace {k}"
+            );
+        }
+        let paint = knack_core::ControlParams {
+            lookahead: 0.05,
+            ..default
+        };
+        let warning = trained.warning(Pace::of(&paint)).unwrap_or_default();
+        assert!(
+            warning.contains("1.25 / 0.71") && warning.contains("0.50 / 0.71"),
+            "{warning}"
+        );
+        let many = TrainedRobot {
+            varied: true,
+            ..trained
+        };
+        assert_eq!(many.warning(Pace::of(&paint)), None);
     }
 }
