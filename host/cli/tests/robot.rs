@@ -248,7 +248,24 @@ fn a_demonstration_is_read_in_its_declared_units_with_a_hint_when_they_look_wron
     ]));
     let fast = infer(&p("fast.csv"), &[]);
     assert!(stderr(&fast).contains("--robot"), "{}", stderr(&fast));
+    // Declared, its pace is right; the one-robot model then says the robot is not its own, and
+    // a model trained on many robots says nothing.
     let declared = infer(&p("fast.csv"), &["--robot", &preset("paint-line.toml")]);
+    let said = stderr(&declared);
+    assert!(!said.contains("nominal speed of"), "{said}");
+    assert!(said.contains("trained on one robot"), "{said}");
+    let many = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../models/lshape_robots.onnx");
+    let declared = ok(knack(&[
+        "infer",
+        "--model",
+        many.to_str().unwrap(),
+        "--traj",
+        &p("fast.csv"),
+        "--cad",
+        &p("l/part.obj"),
+        "--robot",
+        &preset("paint-line.toml"),
+    ]));
     assert!(
         !stderr(&declared).contains("warning"),
         "{}",

@@ -109,21 +109,38 @@ pub struct TrainedRobot {
 
 impl TrainedRobot {
     /// A warning when a model trained on this one robot is given a demonstration of a robot
-    /// that answers rules otherwise (any of the four robot columns more than 10 % apart),
-    /// naming both; `None` for a model trained on many robots.
+    /// that answers rules otherwise (any of the four robot columns more than 10 % apart), or a
+    /// model trained on many robots one outside the columns' drawn ranges (by 5 %), naming the
+    /// robot's columns and what the model saw.
     pub fn warning(&self, pace: Pace) -> Option<String> {
+        let given = pace.robot_columns();
+        let columns_named = "reach, damping ratio, tilt rate, tilt damping ratio";
         if self.varied {
-            return None;
+            let ranges = crate::dataset::column_ranges();
+            let outside = given
+                .iter()
+                .zip(&ranges)
+                .any(|(c, (lo, hi))| *c < lo * 0.95 || *c > hi * 1.05);
+            let seen: Vec<String> = ranges
+                .iter()
+                .map(|(lo, hi)| format!("{lo:.2} to {hi:.2}"))
+                .collect();
+            return outside.then(|| {
+                format!(
+                    "the demonstration's robot ({columns_named} {}) is outside the robots the model was trained on ({}): its answers may be off (MODELS.md \"Between robots\")",
+                    columns(&given),
+                    seen.join(" / ")
+                )
+            });
         }
         let trained = Pace::of(&self.params).robot_columns();
-        let given = pace.robot_columns();
         let apart = trained
             .iter()
             .zip(&given)
             .any(|(a, b)| (a - b).abs() > 0.1 * a.abs().max(b.abs()));
         apart.then(|| {
             format!(
-                "the model was trained on one robot (fingerprint {}), and the demonstration's robot answers rules otherwise (reach, damping ratio, tilt rate, tilt damping ratio {} against the model's {}): its answers may be off (MODELS.md \"Between robots\"); a model trained on many robots reads it (models/lshape_robots.onnx, models/window_robots.onnx)",
+                "the model was trained on one robot (fingerprint {}), and the demonstration's robot answers rules otherwise ({columns_named} {} against the model's {}): its answers may be off; a model trained on many robots reads it (models/lshape_robots.onnx for L-shapes, models/window_robots.onnx for windows; MODELS.md \"Between robots\")",
                 self.fingerprint,
                 columns(&given),
                 columns(&trained)
@@ -793,5 +810,15 @@ mod tests {
             ..trained
         };
         assert_eq!(many.warning(Pace::of(&paint)), None);
+        // A lookahead of 0.2 m is twice the longest drawn.
+        let long = knack_core::ControlParams {
+            lookahead: 0.2,
+            ..default
+        };
+        let outside = many.warning(Pace::of(&long)).unwrap_or_default();
+        assert!(
+            outside.contains("5.00 / 0.71") && outside.contains("0.25 to 2.50"),
+            "{outside}"
+        );
     }
 }

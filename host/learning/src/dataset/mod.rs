@@ -15,7 +15,7 @@ mod write;
 
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
-pub use robots::Robots;
+pub use robots::{column_ranges, Robots};
 pub use rules::{draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
 

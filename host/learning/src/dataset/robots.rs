@@ -55,17 +55,39 @@ impl Robots {
     }
 }
 
+/// Lookahead drawn, metres.
+const LOOKAHEAD: (f32, f32) = (0.01, 0.1);
+/// Linear damping ratio drawn.
+const DAMPING_RATIO: (f32, f32) = (0.5, 1.0);
+/// Angular natural frequency times the time scale, drawn.
+const TILT_RATE: (f32, f32) = (0.05, 0.5);
+/// Angular damping ratio drawn.
+const TILT_DAMPING_RATIO: (f32, f32) = (0.3, 1.0);
+
+/// The range of each robot column (`Pace::robot_columns`) that the draws cover: what a model
+/// trained on varied robots has seen.
+pub fn column_ranges() -> [(f64, f64); 4] {
+    let ten = 10.0 * f64::from(crate::features::SAMPLE_SPACING);
+    let wide = |(lo, hi): (f32, f32), k: f64| (f64::from(lo) * k, f64::from(hi) * k);
+    [
+        wide(LOOKAHEAD, 1.0 / ten),
+        wide(DAMPING_RATIO, 1.0),
+        wide(TILT_RATE, 10.0),
+        wide(TILT_DAMPING_RATIO, 1.0),
+    ]
+}
+
 fn log_uniform(rng: &mut impl Rng, lo: f32, hi: f32) -> f32 {
     (lo.ln() + rng.random::<f32>() * (hi / lo).ln()).exp()
 }
 
 /// One robot around `base` (its rate and its limits), as the module's table says.
 fn draw(base: &ControlParams, rng: &mut impl Rng) -> ControlParams {
-    let lookahead = log_uniform(rng, 0.01, 0.1);
+    let lookahead = log_uniform(rng, LOOKAHEAD.0, LOOKAHEAD.1);
     let speed = log_uniform(rng, 0.03, 0.6);
-    let zeta = rng.random_range(0.5..1.0);
-    let tilt_rate = log_uniform(rng, 0.05, 0.5);
-    let tilt_zeta = rng.random_range(0.3..1.0);
+    let zeta = rng.random_range(DAMPING_RATIO.0..DAMPING_RATIO.1);
+    let tilt_rate = log_uniform(rng, TILT_RATE.0, TILT_RATE.1);
+    let tilt_zeta = rng.random_range(TILT_DAMPING_RATIO.0..TILT_DAMPING_RATIO.1);
     let mass = log_uniform(rng, 1.0, 20.0);
     let inertia = log_uniform(rng, 0.05, 2.0);
     let spin_inertia = inertia * rng.random_range(0.5..1.0);
@@ -126,6 +148,12 @@ mod tests {
             assert!((0.299..=1.001).contains(&tilt_damping_ratio), "{robot:?}");
             let rate = tilt_frequency * SAMPLE_SPACING / pace.nominal_speed;
             assert!((0.0499..=0.5001).contains(&rate), "{robot:?}");
+            for (c, (lo, hi)) in pace.robot_columns().iter().zip(column_ranges()) {
+                assert!(
+                    lo * 0.999 <= *c && *c <= hi * 1.001,
+                    "{c} of {lo}..{hi}: {robot:?}"
+                );
+            }
         }
         let one = Robots {
             varied: false,
