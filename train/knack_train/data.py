@@ -25,14 +25,48 @@ class Split:
         return int(self.offsets[i + 1] - self.offsets[i])
 
 
+ROBOT_COLUMNS = ("reach", "damping_ratio", "tilt_rate", "tilt_damping_ratio")
+
+
+def trained_columns(manifest):
+    """Indices of the feature columns a model trains on: all of them for a data set of many
+    robots (`robot.varied`), all but the four robot columns for one of one robot. There they
+    are the same on every step: z-scored to 0, their weights would learn nothing, and a
+    demonstration of another robot would move them at random. knack reads the columns a
+    model's metadata names (host/learning/src/infer.rs `feature_columns`)."""
+    varied = manifest.get("robot", {}).get("varied", False)
+    return [i for i, n in enumerate(manifest["features"]) if varied or n not in ROBOT_COLUMNS]
+
+
 def load_manifest(root):
-    return json.loads((Path(root) / "manifest.json").read_text())
+    """The manifest, its `features` and their statistics cut to the columns a model trains on
+    (`trained_columns`)."""
+    m = json.loads((Path(root) / "manifest.json").read_text())
+    keep = trained_columns(m)
+    return {**m, **{k: [m[k][i] for i in keep] for k in ("features", "feature_mean", "feature_std")}}
 
 
-def load_split(root, name):
+def features_for(root, width):
+    """The feature names a checkpoint `width` columns wide reads from the data set at `root`:
+    the columns a model trains on, or all of them (a many-robot model on a one-robot set)."""
+    written = json.loads((Path(root) / "manifest.json").read_text())["features"]
+    for names in (load_manifest(root)["features"], written):
+        if len(names) == width:
+            return names
+    raise SystemExit(f"{root}: a model of {width} feature columns cannot read this data set ({written})")
+
+
+def load_split(root, name, features=None):
+    """A split's arrays, its feature columns those named in `features` (default: the ones a
+    model trains on, `load_manifest(root)["features"]`)."""
+    written = json.loads((Path(root) / "manifest.json").read_text())["features"]
+    features = features or load_manifest(root)["features"]
+    missing = [f for f in features if f not in written]
+    if missing:
+        raise SystemExit(f"{root}: the data set has no feature {missing} (it has {written})")
     z = np.load(Path(root) / f"{name}.npz")
     return Split(
-        features=z["features"].astype(np.float32),
+        features=z["features"][:, [written.index(f) for f in features]].astype(np.float32),
         offsets=z["offsets"].astype(np.int64),
         object=z["object"].astype(np.int64),
         classes=np.stack([z["velocity_class"], z["orientation_class"], z["proximity_class"]], 1).astype(np.int64),

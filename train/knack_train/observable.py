@@ -18,7 +18,7 @@ import json
 
 import numpy as np
 
-from .data import load_split
+from .data import features_for, load_split
 from .metrics import macro_f1, metrics
 from .model import RuleNet
 from .train import predict
@@ -60,7 +60,7 @@ def main():
     p.add_argument("--split", default="test", choices=["train", "val", "test"])
     args = p.parse_args()
     model = RuleNet.from_checkpoint(args.checkpoint)
-    split = load_split(args.data, args.split)
+    split = load_split(args.data, args.split, features_for(args.data, model.trajectory.mean.numel()))
     classes, values, _ = predict(model, split)
     shown, masked = observable(split)
     everything = shown | masked

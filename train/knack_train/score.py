@@ -8,7 +8,7 @@ import json
 
 import torch
 
-from .data import load_split
+from .data import features_for, load_split
 from .metrics import metrics
 from .model import RuleNet
 from .train import predict
@@ -23,7 +23,7 @@ def main():
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     model = RuleNet.from_checkpoint(args.checkpoint)
-    split = load_split(args.data, args.split)
+    split = load_split(args.data, args.split, features_for(args.data, model.trajectory.mean.numel()))
     classes, values, confidences = predict(model, split)
     print(json.dumps(metrics(split.classes, split.values, classes, values, confidences), indent=2))
 

@@ -138,7 +138,7 @@ def train(args):
               "data": str(args.data), "epochs": args.epochs, "train_seconds": round(time.time() - started, 1),
               "selected_epoch": int(np.argmin([h["score"] for h in history]) + 1), "history": history}
     for extra in args.zero_shot:
-        whole = concat([load_split(extra, s) for s in ("train", "val", "test")])
+        whole = concat([load_split(extra, s, manifest["features"]) for s in ("train", "val", "test")])
         result.setdefault("zero_shot", {})[Path(extra).name] = evaluate(model, whole)
     export(model, manifest, te if len(te) else tr, out.with_suffix(".onnx"), train=tr)
     out.with_suffix(".metrics.json").write_text(json.dumps(result, indent=2))
