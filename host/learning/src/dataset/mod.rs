@@ -16,7 +16,7 @@ mod write;
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
 pub use robots::{column_ranges, Robots};
-pub use rules::{draw_proximity, draw_rules};
+pub use rules::{as_shown, draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
 
 use crate::features::{features, prepare, Pace, FEATURES};
@@ -33,7 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 8;
+pub const GENERATOR_VERSION: u32 = 9;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -190,7 +190,14 @@ pub fn demonstrate<const N: usize>(
     params: ControlParams,
 ) -> Result<Vec<Sample>, SimulateError> {
     let exact = Recording::default().recorder(params.rate_hz, 0);
-    demonstrate_recorded(path, rules, params, exact)
+    Ok(demonstrate_recorded(path, rules, params, exact)?.samples)
+}
+
+/// A demonstration's samples, and the rules that acted on some tick of it.
+pub struct Demonstration {
+    pub samples: Vec<Sample>,
+    /// Bit `i` set: rule `i` of the set acted on a tick (`Output::rules_acted`).
+    pub acted: u8,
 }
 
 /// [`demonstrate`], the samples taken and degraded by `recorder` before they are prepared.
@@ -199,18 +206,22 @@ pub fn demonstrate_recorded<const N: usize>(
     rules: &RuleSet,
     params: ControlParams,
     mut recorder: Recorder,
-) -> Result<Vec<Sample>, SimulateError> {
+) -> Result<Demonstration, SimulateError> {
     let dt = f64::from(params.dt());
-    let mut recorded = Vec::new();
+    let (mut recorded, mut acted) = (Vec::new(), 0);
     simulate(path, rules, params, None, |o| {
         let tick = Sample {
             t: o.tick as f64 * dt,
             position: o.pose.position,
             orientation: o.pose.orientation,
         };
+        acted |= o.rules_acted.bits();
         recorded.extend(recorder.record(tick));
     })?;
-    Ok(prepare(recorded, Pace::of(&params)).0)
+    Ok(Demonstration {
+        samples: prepare(recorded, Pace::of(&params)).0,
+        acted,
+    })
 }
 
 /// Object `index` of the dataset: its workpiece, cloud and demonstrations.
@@ -273,7 +284,7 @@ fn demos(
             let set = RuleSet::new(&rules).map_err(|e| fail(e.to_string()))?;
             let robot = robots.next(&mut drawn).map_err(fail)?;
             let recorder = recording.recorder(robot.rate_hz, mix(noise, k, 5));
-            let samples = demonstrate_recorded(path, &set, robot, recorder).map_err(|e| {
+            let shown = demonstrate_recorded(path, &set, robot, recorder).map_err(|e| {
                 match robots.varied {
                     // A drawn robot is not in any file: name it.
                     true => fail(format!(
@@ -284,8 +295,8 @@ fn demos(
                 }
             })?;
             Ok(Demo {
-                features: features(&samples, Pace::of(&robot), skeleton),
-                rules,
+                features: features(&shown.samples, Pace::of(&robot), skeleton),
+                rules: as_shown(rules, shown.acted),
             })
         })
         .collect()
@@ -346,5 +357,52 @@ mod tests {
             all.sort();
             assert_eq!(all, (0..n).collect::<Vec<_>>());
         }
+    }
+
+    #[test]
+    fn a_label_leaves_out_only_rules_without_a_trace_in_the_run() {
+        // Invariant: the labelled rules make the same run, to the bit, as the rules drawn
+        // (so a rule labelled none left no trace), and every rule labelled active acted on a
+        // tick. Windows, every rule kind drawn at random, 60 demonstrations: some proximity
+        // rules are out-voted everywhere and some act, or the test proves nothing.
+        let (mut hidden, mut acting) = (0, 0);
+        for index in 0..6 {
+            let part = workpiece(Family::Window, mix(3, index, 0));
+            let tagged = Segmenter::default().tag(&part.path());
+            let path = knack_live::host_path(&tagged).unwrap();
+            let nodes = part.skeleton.counts().map(|n| n > 0);
+            let (mut rng, mut near) = (
+                ChaCha8Rng::seed_from_u64(index as u64),
+                ChaCha8Rng::seed_from_u64(100 + index as u64),
+            );
+            for _ in 0..10 {
+                let [v, o] = draw_rules(&mut rng);
+                let drawn = [v, o, draw_proximity(&mut near, nodes)];
+                let params = ControlParams::default();
+                let run = |rules: &[Rule]| {
+                    let set = RuleSet::new(rules).unwrap();
+                    knack_live::simulate::simulate_all(&*path, &set, params, None).unwrap()
+                };
+                let outputs = run(&drawn);
+                let acted = outputs.iter().fold(0, |m, o| m | o.rules_acted.bits());
+                let shown = as_shown(drawn, acted);
+                let poses = |r: &[knack_core::Output]| r.iter().map(|o| o.pose).collect::<Vec<_>>();
+                assert_eq!(
+                    poses(&run(&shown)),
+                    poses(&outputs),
+                    "{drawn:?} shown as {shown:?}"
+                );
+                for (i, rule) in shown.iter().enumerate() {
+                    let active = rule.target != knack_core::Target::None;
+                    assert!(!active || acted & (1 << i) != 0, "{rule:?} never acted");
+                }
+                match (drawn[2].target, shown[2].target) {
+                    (knack_core::Target::None, _) => {}
+                    (_, knack_core::Target::None) => hidden += 1,
+                    _ => acting += 1,
+                }
+            }
+        }
+        assert!(hidden > 0 && acting > 0, "hidden {hidden}, acting {acting}");
     }
 }

@@ -4,7 +4,8 @@
 //! skeleton has nodes, a proximity rule active with p = 1/2, targeting edge or crossing half
 //! each (the type the part has, if it has one), threshold U(20, 80) mm, factor U(0.5, 0.9) or
 //! U(1.1, 1.5) half each. Inactive rules are labelled class `none` with the neutral value
-//! (1.0, 0.0, 1.0; threshold 0).
+//! (1.0, 0.0, 1.0; threshold 0), and so is a rule that acted on no tick of its demonstration
+//! ([`as_shown`]).
 
 use knack_core::{Rule, RuleKind, Target};
 use rand::Rng;
@@ -88,4 +89,30 @@ pub fn draw_rules(rng: &mut impl Rng) -> [Rule; 2] {
         }
     };
     [velocity, orientation]
+}
+
+/// The rules as their demonstration shows them, `acted` having bit `i` set where rule `i` acted
+/// on some tick: a rule that acted on none is labelled class `none` with the neutral value.
+/// Rules never compound, so a proximity rule is out-voted wherever a velocity rule deviates
+/// from 1 as far or farther on the segments near its nodes (a straight rule hides a crossing
+/// rule on a window whose strokes pass their crossings straight); it then leaves no trace:
+/// without it the run is the same to the bit, and no method could read it from the motion.
+/// The reference labels it active (docs/design.md).
+pub fn as_shown(rules: [Rule; 3], acted: u8) -> [Rule; 3] {
+    let mut shown = rules;
+    for (i, rule) in shown.iter_mut().enumerate() {
+        if rule.target != Target::None && acted & (1 << i) == 0 {
+            *rule = Rule {
+                target: Target::None,
+                value: if rule.kind == RuleKind::OrientationOffset {
+                    0.0
+                } else {
+                    1.0
+                },
+                threshold: 0.0,
+                ..*rule
+            };
+        }
+    }
+    shown
 }
