@@ -14,6 +14,14 @@ cd "$(dirname "$0")"
 export CARGO_INCREMENTAL=0
 df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
 
+# Background jobs stopped and temporary files removed however the script ends.
+cleanup() {
+  local job
+  for job in ${firmware_job:-} ${demo_job:-}; do kill "$job" 2>/dev/null || true; done
+  rm -rf ${smoke:+"$smoke"} ${python_log:+"$python_log"} ${firmware_log:+"$firmware_log"}
+}
+trap cleanup EXIT
+
 started=$(date +%s)
 stage_name=""
 stage_started=$started
@@ -79,12 +87,31 @@ export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
 # The firmware is its own workspace and links knack-core with default features: clippy as the
 # compiler's wrapper there lints both (cargo caps lints, and so clippy, for registry crates).
-stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy"
-cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
-(cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
+# Both builds run beside the workspace's (their chains of small crates and the firmware's LTO
+# link leave a core idle much of the time; the build below keeps both busy); the every-feature
+# one in a target folder of its own, whose lock the workspace's build does not hold. The tests
+# wait for them: the firmware's QEMU test runs the firmware built here.
+stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy: started in the background"
+firmware_log=$(mktemp)
+(
+  firmware_started=$(date +%s)
+  cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features \
+    --target-dir target/thumbv7em-check
+  (cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
+  echo "firmware builds: $(($(date +%s) - firmware_started)) s beside the workspace's build"
+) >"$firmware_log" 2>&1 &
+firmware_job=$!
 
 stage "build: every target of the workspace, release profile, linted by clippy"
 cargo test --workspace --all-targets --release --locked --no-run
+
+stage "knack-core for thumbv7em-none-eabihf: waiting for the background builds"
+if ! wait "$firmware_job"; then
+  cat "$firmware_log"
+  echo "firmware: a build failed (its output is above)"
+  exit 1
+fi
+grep -v '^ *Compiling ' "$firmware_log" || true
 
 stage "tests"
 cargo test --workspace --release --locked
@@ -96,7 +123,6 @@ test -x target/release/knack-controller
 # and is checked after the MaskPlanner import. The wake-up jitter it prints is therefore taken beside
 # a build; BENCHMARKS.md has the live system's figures.
 smoke=$(mktemp -d)
-trap 'if [ -n "${demo_job:-}" ]; then kill "$demo_job" 2>/dev/null || true; fi; rm -rf "$smoke" "$python_log"' EXIT
 stage "knack demo: the main job end to end (bundled model, controller process, shared memory, replay): started in the background"
 $knack demo --out "$smoke/demo" >"$smoke/demo.log" 2>&1 &
 demo_job=$!

@@ -387,11 +387,10 @@ mod tests {
                 let acted = outputs.iter().fold(0, |m, o| m | o.rules_acted.bits());
                 let shown = as_shown(drawn, acted);
                 let poses = |r: &[knack_core::Output]| r.iter().map(|o| o.pose).collect::<Vec<_>>();
-                assert_eq!(
-                    poses(&run(&shown)),
-                    poses(&outputs),
-                    "{drawn:?} shown as {shown:?}"
-                );
+                if shown != drawn {
+                    let same = poses(&run(&shown)) == poses(&outputs);
+                    assert!(same, "{drawn:?} shown as {shown:?} makes another run");
+                }
                 for (i, rule) in shown.iter().enumerate() {
                     let active = rule.target != knack_core::Target::None;
                     assert!(!active || acted & (1 << i) != 0, "{rule:?} never acted");
