@@ -2,7 +2,9 @@
 //! source is a window) are demonstrated on a source workpiece, inferred by the source family's
 //! model, injected into a target workpiece's segmented path tagged with its distances to the
 //! target's skeleton nodes; the refined run is compared with the target run under the true
-//! rules.
+//! rules: those the demonstration shows (a rule that acted on no tick of it, a proximity rule
+//! out-voted everywhere by a velocity rule, left no trace and is not among them; the table
+//! counts such trials).
 //!
 //! `cargo run --release -p knack-bench --bin transfer_fidelity -- MODELS_DIR TRIALS` (a
 //! source family's model is `FAMILY_proximity.onnx` where that exists, else `FAMILY.onnx`)
@@ -12,7 +14,8 @@
 
 use knack_core::{ControlParams, RuleSet};
 use knack_geometry::{workpiece, Family, Segmenter};
-use knack_learning::dataset::{demonstrate, draw_proximity, draw_rules};
+use knack_learning::dataset::{as_shown, demonstrate_recorded, draw_proximity, draw_rules};
+use knack_learning::recording::Recording;
 use knack_learning::transfer::{fidelity, profile, transfer};
 use knack_learning::RuleModel;
 use knack_live::host_path;
@@ -40,8 +43,8 @@ fn main() -> anyhow::Result<()> {
         (Family::Window, Family::Window),
     ];
     let nominal = ControlParams::default().nominal_speed();
-    println!("| source -> target | trials | speed RMSE / nominal (median, p90) | tilt RMSE rad (median, p90) | within both targets |");
-    println!("| --- | --- | --- | --- | --- |");
+    println!("| source -> target | trials | speed RMSE / nominal (median, p90) | tilt RMSE rad (median, p90) | within both targets | rules with no trace in the demonstration |");
+    println!("| --- | --- | --- | --- | --- | --- |");
     // Progress on a terminal only (indicatif draws nothing when standard error is piped).
     let bar = indicatif::ProgressBar::new((pairs.len() * trials) as u64);
     for (source, target) in pairs {
@@ -52,7 +55,7 @@ fn main() -> anyhow::Result<()> {
         } else {
             models.join(format!("{}.onnx", source.name()))
         })?;
-        let (mut speeds, mut tilts, mut ok) = (Vec::new(), Vec::new(), 0);
+        let (mut speeds, mut tilts, mut ok, mut hidden) = (Vec::new(), Vec::new(), 0, 0);
         for trial in 0..trials {
             let seed = 1_000_000 + trial as u64;
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
@@ -64,9 +67,16 @@ fn main() -> anyhow::Result<()> {
             };
             let mut near = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
             let drawn = [velocity, orientation, draw_proximity(&mut near, nodes)];
-            let truth = RuleSet::new(&drawn)?;
             let demo_path = host_path(&Segmenter::default().tag(&demo_part.path()))?;
-            let demo = demonstrate(&*demo_path, &truth, ControlParams::default())?;
+            let params = ControlParams::default();
+            let exact = Recording::default().recorder(params.rate_hz, 0);
+            let shown = demonstrate_recorded(&*demo_path, &RuleSet::new(&drawn)?, params, exact)?;
+            let demo = shown.samples;
+            // What the demonstration shows is what can be transferred: a rule that acted on no
+            // tick of it (a proximity rule out-voted everywhere) is not in the truth.
+            let drawn_shown = as_shown(drawn, shown.acted);
+            hidden += usize::from(drawn_shown != drawn);
+            let truth = RuleSet::new(&drawn_shown)?;
             let new_part = workpiece(target, seed + 7);
             let new_path = host_path(&Segmenter::default().tag(&new_part.path()))?;
             let (inferred, refined) = transfer(
@@ -94,7 +104,7 @@ fn main() -> anyhow::Result<()> {
                     target.name(),
                     s / nominal,
                     t,
-                    show(&drawn),
+                    show(&drawn_shown),
                     show(&inferred.rules)
                 ));
             }
@@ -104,7 +114,7 @@ fn main() -> anyhow::Result<()> {
         }
         bar.suspend(|| {
             println!(
-                "| {} -> {} | {trials} | {:.4}, {:.4} | {:.4}, {:.4} | {ok}/{trials} |",
+                "| {} -> {} | {trials} | {:.4}, {:.4} | {:.4}, {:.4} | {ok}/{trials} | {hidden} |",
                 source.name(),
                 target.name(),
                 quantile(&mut speeds, 0.5),
