@@ -14,10 +14,13 @@ cd "$(dirname "$0")"
 export CARGO_INCREMENTAL=0
 df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
 
-# Background jobs stopped and temporary files removed however the script ends.
+# Background jobs still running stopped and temporary files removed however the script ends.
+# The firmware builds run in a process group of their own, so that their cargo and rustc go
+# with them; a job's variable is cleared once it has been waited for.
 cleanup() {
+  [ -z "${firmware_job:-}" ] || kill -- "-$firmware_job" 2>/dev/null || true
   local job
-  for job in ${firmware_job:-} ${demo_job:-}; do kill "$job" 2>/dev/null || true; done
+  for job in ${python_job:-} ${demo_job:-}; do kill "$job" 2>/dev/null || true; done
   rm -rf ${smoke:+"$smoke"} ${python_log:+"$python_log"} ${firmware_log:+"$firmware_log"}
 }
 trap cleanup EXIT
@@ -93,20 +96,25 @@ export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 # wait for them: the firmware's QEMU test runs the firmware built here.
 stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy: started in the background"
 firmware_log=$(mktemp)
+set -m # job control: the job below leads a process group of its own
 (
   firmware_started=$(date +%s)
   cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features \
     --target-dir target/thumbv7em-check
   (cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
   echo "firmware builds: $(($(date +%s) - firmware_started)) s beside the workspace's build"
-) >"$firmware_log" 2>&1 &
+) </dev/null >"$firmware_log" 2>&1 &
 firmware_job=$!
+set +m
 
 stage "build: every target of the workspace, release profile, linted by clippy"
 cargo test --workspace --all-targets --release --locked --no-run
 
 stage "knack-core for thumbv7em-none-eabihf: waiting for the background builds"
-if ! wait "$firmware_job"; then
+firmware_status=0
+wait "$firmware_job" || firmware_status=$?
+firmware_job=""
+if [ "$firmware_status" -ne 0 ]; then
   cat "$firmware_log"
   echo "firmware: a build failed (its output is above)"
   exit 1
@@ -131,7 +139,10 @@ stage "fuzz: every reader and the wire decoders, 10,000 cases each (libFuzzer, c
 fuzz/run.sh
 
 stage "python environment: waiting for the background install"
-if ! wait "$python_job"; then
+python_status=0
+wait "$python_job" || python_status=$?
+python_job=""
+if [ "$python_status" -ne 0 ]; then
   cat "$python_log"
   echo "python environment: the install failed (its output is above)"
   exit 1
@@ -150,6 +161,7 @@ train/.venv/bin/python -m knack_train.check_maskplanner --knack "$knack"
 stage "knack demo: waiting for it; its output"
 demo_status=0
 wait "$demo_job" || demo_status=$?
+demo_job=""
 cat "$smoke/demo.log"
 [ "$demo_status" -eq 0 ] || { echo "demo: knack demo failed (exit $demo_status)"; exit 1; }
 for f in demo_lshape.csv window_path.csv window_live.csv record.mcap transfer.png demonstration.png; do

@@ -4,8 +4,9 @@ Rules never compound: where a velocity rule deviates from 1 at least as much as 
 rule, it wins on its class, and the proximity rule does not act there. A demonstration whose
 velocity rule is inactive, or deviates less than the proximity rule, shows the proximity rule
 wherever the tool passes a node (*observable*); one whose velocity rule wins on its class shows
-it only on the other class (*partly masked*): a window's strokes pass most crossings on
-straights, so a straight velocity rule hides a crossing rule nearly everywhere.
+it only on the other class (*partly masked*). A rule out-voted at every tick (a straight
+velocity rule and a crossing rule on a window whose strokes pass their crossings straight)
+left no trace, and since generator 9 it is labelled none (docs/design.md).
 
 A model without the proximity head reads a proximity rule as a velocity rule; its velocity and
 orientation metrics over the demonstrations that have no proximity rule (*no_proximity_rule*)

@@ -15,7 +15,7 @@
 use knack_core::{ControlParams, Rule, RuleSet, Target};
 use knack_formats::{Mesh, Sample};
 use knack_geometry::{workpiece, Family, Segmenter};
-use knack_learning::dataset::draw_rules;
+use knack_learning::dataset::{as_shown, draw_rules};
 use knack_learning::features::Pace;
 use knack_learning::scene::{retimed, ScenePose};
 use knack_learning::transfer::samples;
@@ -113,6 +113,13 @@ fn main() -> anyhow::Result<()> {
         let path = host_path(&Segmenter::default().tag(&part.path()))?;
         let run = simulate_all(&*path, &RuleSet::new(&truth)?, robot, None)?;
         let demo = samples(&run, robot.rate_hz);
+        // The rules the demonstration shows (a corner rule on a part without corners is none).
+        let acted = run.iter().fold(0, |m, o| m | o.rules_acted.bits());
+        let [v, o, _] = as_shown(
+            [truth[0], truth[1], Rule::proximity(Target::None, 1.0, 0.0)],
+            acted,
+        );
+        let truth = [v, o];
         for (k, v) in variants.iter().enumerate() {
             answers[k].push(infer(&model, &demo, &part.mesh, &robot, v)?.rules);
         }

@@ -359,42 +359,59 @@ mod tests {
         }
     }
 
+    /// The generator's demonstration of `rules` on `path`, recorded exactly.
+    fn demonstration(path: &knack_live::HostPath, rules: &[Rule; 3]) -> Demonstration {
+        let (set, params) = (RuleSet::new(rules).unwrap(), ControlParams::default());
+        let exact = Recording::default().recorder(params.rate_hz, 0);
+        demonstrate_recorded(path, &set, params, exact).unwrap()
+    }
+
+    /// Asserts what a label promises: the rules as shown make the same demonstration, to the
+    /// bit, as the rules drawn. `all_ticks`: also that its bits are those of every tick's
+    /// `rules_acted` (a second run).
+    fn assert_shown_as_run(
+        path: &knack_live::HostPath,
+        drawn: [Rule; 3],
+        all_ticks: bool,
+    ) -> [Rule; 3] {
+        let demo = demonstration(path, &drawn);
+        if all_ticks {
+            let set = RuleSet::new(&drawn).unwrap();
+            let run =
+                knack_live::simulate::simulate_all(path, &set, ControlParams::default(), None);
+            let acted = run.unwrap().iter().fold(0, |m, o| m | o.rules_acted.bits());
+            assert_eq!(demo.acted, acted);
+        }
+        let shown = as_shown(drawn, demo.acted);
+        if shown != drawn {
+            let same = demonstration(path, &shown).samples == demo.samples;
+            assert!(
+                same,
+                "{drawn:?} shown as {shown:?} makes another demonstration"
+            );
+        }
+        shown
+    }
+
     #[test]
-    fn a_label_leaves_out_only_rules_without_a_trace_in_the_run() {
-        // Invariant: the labelled rules make the same run, to the bit, as the rules drawn
-        // (so a rule labelled none left no trace), and every rule labelled active acted on a
-        // tick. Windows, every rule kind drawn at random, 60 demonstrations: some proximity
-        // rules are out-voted everywhere and some act, or the test proves nothing.
+    fn a_label_leaves_out_only_proximity_rules_without_a_trace_in_the_run() {
+        // Invariant: see assert_shown_as_run. Windows, every rule kind drawn at random, 60
+        // demonstrations: some proximity rules are out-voted everywhere and some act, or the
+        // test proves nothing.
         let (mut hidden, mut acting) = (0, 0);
         for index in 0..6 {
             let part = workpiece(Family::Window, mix(3, index, 0));
-            let tagged = Segmenter::default().tag(&part.path());
-            let path = knack_live::host_path(&tagged).unwrap();
+            let path = knack_live::host_path(&Segmenter::default().tag(&part.path())).unwrap();
             let nodes = part.skeleton.counts().map(|n| n > 0);
             let (mut rng, mut near) = (
                 ChaCha8Rng::seed_from_u64(index as u64),
                 ChaCha8Rng::seed_from_u64(100 + index as u64),
             );
-            for _ in 0..10 {
+            for k in 0..10 {
                 let [v, o] = draw_rules(&mut rng);
                 let drawn = [v, o, draw_proximity(&mut near, nodes)];
-                let params = ControlParams::default();
-                let run = |rules: &[Rule]| {
-                    let set = RuleSet::new(rules).unwrap();
-                    knack_live::simulate::simulate_all(&*path, &set, params, None).unwrap()
-                };
-                let outputs = run(&drawn);
-                let acted = outputs.iter().fold(0, |m, o| m | o.rules_acted.bits());
-                let shown = as_shown(drawn, acted);
-                let poses = |r: &[knack_core::Output]| r.iter().map(|o| o.pose).collect::<Vec<_>>();
-                if shown != drawn {
-                    let same = poses(&run(&shown)) == poses(&outputs);
-                    assert!(same, "{drawn:?} shown as {shown:?} makes another run");
-                }
-                for (i, rule) in shown.iter().enumerate() {
-                    let active = rule.target != knack_core::Target::None;
-                    assert!(!active || acted & (1 << i) != 0, "{rule:?} never acted");
-                }
+                let shown = assert_shown_as_run(&path, drawn, k == 0);
+                assert_eq!(shown[..2], drawn[..2], "a window has both classes");
                 match (drawn[2].target, shown[2].target) {
                     (knack_core::Target::None, _) => {}
                     (_, knack_core::Target::None) => hidden += 1,
@@ -403,5 +420,52 @@ mod tests {
             }
         }
         assert!(hidden > 0 && acting > 0, "hidden {hidden}, acting {acting}");
+        eprintln!("proximity rules: {hidden} without a trace, {acting} acting");
+    }
+
+    #[test]
+    fn a_corner_rule_on_a_stroke_without_corners_is_labelled_none() {
+        // A straight stroke (a freeform part can have no corner): corner rules of either kind
+        // never act and are labelled none with their neutral value; straight ones are kept.
+        use knack_core::{Proximity, Quat, RuleKind, SegmentClass, Target, Vec3, Waypoint};
+        let down = Quat::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI);
+        let straight: Vec<Waypoint> = (0..100)
+            .map(|i| Waypoint {
+                position: Vec3::new(0.002 * i as f32, 0.0, 0.1),
+                orientation: down,
+                stroke: 0,
+                segment: SegmentClass::Straight,
+                proximity: Proximity::NONE,
+            })
+            .collect();
+        let path = knack_live::host_path(&straight).unwrap();
+        let rule = |kind, target, value| Rule {
+            kind,
+            target,
+            value,
+            threshold: 0.0,
+        };
+        let none = Rule::proximity(Target::None, 1.0, 0.0);
+        let (v, o) = (RuleKind::VelocityScale, RuleKind::OrientationOffset);
+        let shown = assert_shown_as_run(
+            &path,
+            [
+                rule(v, Target::Corner, 0.5),
+                rule(o, Target::Corner, 0.3),
+                none,
+            ],
+            true,
+        );
+        assert_eq!(
+            shown,
+            [rule(v, Target::None, 1.0), rule(o, Target::None, 0.0), none]
+        );
+        let drawn = [
+            rule(v, Target::Straight, 0.5),
+            rule(o, Target::Corner, -0.3),
+            none,
+        ];
+        let shown = assert_shown_as_run(&path, drawn, true);
+        assert_eq!(shown, [drawn[0], rule(o, Target::None, 0.0), none]);
     }
 }

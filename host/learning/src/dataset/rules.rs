@@ -95,9 +95,10 @@ pub fn draw_rules(rng: &mut impl Rng) -> [Rule; 2] {
 /// on some tick: a rule that acted on none is labelled class `none` with the neutral value.
 /// Rules never compound, so a proximity rule is out-voted wherever a velocity rule deviates
 /// from 1 as far or farther on the segments near its nodes (a straight rule hides a crossing
-/// rule on a window whose strokes pass their crossings straight); it then leaves no trace:
-/// without it the run is the same to the bit, and no method could read it from the motion.
-/// The reference labels it active (docs/design.md).
+/// rule on a window whose strokes pass their crossings straight), and a corner rule never acts
+/// on a part without corners; such a rule leaves no trace: without it the tool's poses are the
+/// same to the bit, and no method could read it from the motion. The reference labels it
+/// active (docs/design.md).
 pub fn as_shown(rules: [Rule; 3], acted: u8) -> [Rule; 3] {
     let mut shown = rules;
     for (i, rule) in shown.iter_mut().enumerate() {
