@@ -14,14 +14,12 @@ cd "$(dirname "$0")"
 export CARGO_INCREMENTAL=0
 df -h . | tail -1 | awk '{print "disk: " $4 " free of " $2}'
 
-# Background jobs still running stopped and temporary files removed however the script ends.
-# The firmware builds run in a process group of their own, so that their cargo and rustc go
-# with them; a job's variable is cleared once it has been waited for.
+# Background jobs still running stopped and temporary files removed however the script ends
+# (a job's variable is cleared once it has been waited for).
 cleanup() {
-  [ -z "${firmware_job:-}" ] || kill -- "-$firmware_job" 2>/dev/null || true
   local job
   for job in ${python_job:-} ${demo_job:-}; do kill "$job" 2>/dev/null || true; done
-  rm -rf ${smoke:+"$smoke"} ${python_log:+"$python_log"} ${firmware_log:+"$firmware_log"}
+  rm -rf ${smoke:+"$smoke"} ${python_log:+"$python_log"}
 }
 trap cleanup EXIT
 
@@ -90,36 +88,12 @@ export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
 # The firmware is its own workspace and links knack-core with default features: clippy as the
 # compiler's wrapper there lints both (cargo caps lints, and so clippy, for registry crates).
-# Both builds run beside the workspace's (their chains of small crates and the firmware's LTO
-# link leave a core idle much of the time; the build below keeps both busy); the every-feature
-# one in a target folder of its own, whose lock the workspace's build does not hold. The tests
-# wait for them: the firmware's QEMU test runs the firmware built here.
-stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy: started in the background"
-firmware_log=$(mktemp)
-set -m # job control: the job below leads a process group of its own
-(
-  firmware_started=$(date +%s)
-  cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features \
-    --target-dir target/thumbv7em-check
-  (cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
-  echo "firmware builds: $(($(date +%s) - firmware_started)) s beside the workspace's build"
-) </dev/null >"$firmware_log" 2>&1 &
-firmware_job=$!
-set +m
+stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy"
+cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
+(cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
 
 stage "build: every target of the workspace, release profile, linted by clippy"
 cargo test --workspace --all-targets --release --locked --no-run
-
-stage "knack-core for thumbv7em-none-eabihf: waiting for the background builds"
-firmware_status=0
-wait "$firmware_job" || firmware_status=$?
-firmware_job=""
-if [ "$firmware_status" -ne 0 ]; then
-  cat "$firmware_log"
-  echo "firmware: a build failed (its output is above)"
-  exit 1
-fi
-grep -v '^ *Compiling ' "$firmware_log" || true
 
 stage "tests"
 cargo test --workspace --release --locked
