@@ -115,11 +115,7 @@ fn main() -> anyhow::Result<()> {
         let demo = samples(&run, robot.rate_hz);
         // The rules the demonstration shows (a corner rule on a part without corners is none).
         let acted = run.iter().fold(0, |m, o| m | o.rules_acted.bits());
-        let [v, o, _] = as_shown(
-            [truth[0], truth[1], Rule::proximity(Target::None, 1.0, 0.0)],
-            acted,
-        );
-        let truth = [v, o];
+        let truth = as_shown(truth, acted);
         for (k, v) in variants.iter().enumerate() {
             answers[k].push(infer(&model, &demo, &part.mesh, &robot, v)?.rules);
         }

@@ -14,8 +14,7 @@
 
 use knack_core::{ControlParams, RuleSet};
 use knack_geometry::{workpiece, Family, Segmenter};
-use knack_learning::dataset::{as_shown, demonstrate_recorded, draw_proximity, draw_rules};
-use knack_learning::recording::Recording;
+use knack_learning::dataset::{as_shown, demonstrate, draw_proximity, draw_rules};
 use knack_learning::transfer::{fidelity, profile, transfer};
 use knack_learning::RuleModel;
 use knack_live::host_path;
@@ -68,9 +67,11 @@ fn main() -> anyhow::Result<()> {
             let mut near = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0x9e37_79b9);
             let drawn = [velocity, orientation, draw_proximity(&mut near, nodes)];
             let demo_path = host_path(&Segmenter::default().tag(&demo_part.path()))?;
-            let params = ControlParams::default();
-            let exact = Recording::default().recorder(params.rate_hz, 0);
-            let shown = demonstrate_recorded(&*demo_path, &RuleSet::new(&drawn)?, params, exact)?;
+            let shown = demonstrate(
+                &*demo_path,
+                &RuleSet::new(&drawn)?,
+                ControlParams::default(),
+            )?;
             let demo = shown.samples;
             // What the demonstration shows is what can be transferred: a rule that acted on no
             // tick of it (a proximity rule out-voted everywhere) is not in the truth.

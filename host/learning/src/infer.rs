@@ -114,39 +114,51 @@ impl TrainedRobot {
     /// robot's columns and what the model saw.
     pub fn warning(&self, pace: Pace) -> Option<String> {
         let given = pace.robot_columns();
-        let columns_named = "reach, damping ratio, tilt rate, tilt damping ratio";
-        if self.varied {
-            let ranges = crate::dataset::column_ranges();
-            let outside = given
-                .iter()
-                .zip(&ranges)
-                .any(|(c, (lo, hi))| *c < lo * 0.95 || *c > hi * 1.05);
-            let seen: Vec<String> = ranges
-                .iter()
-                .map(|(lo, hi)| format!("{lo:.2} to {hi:.2}"))
-                .collect();
-            return outside.then(|| {
-                format!(
-                    "the demonstration's robot ({columns_named} {}) is outside the robots the model was trained on ({}): its answers may be off (MODELS.md \"Between robots\")",
-                    columns(&given),
-                    seen.join(" / ")
-                )
-            });
+        match self.varied {
+            true => outside_the_drawn_robots(&given),
+            false => self.another_robot(&given),
         }
+    }
+
+    /// A one-robot model's warning: `given` over 10 % from the model's own robot columns.
+    fn another_robot(&self, given: &[f64; 4]) -> Option<String> {
         let trained = Pace::of(&self.params).robot_columns();
         let apart = trained
             .iter()
-            .zip(&given)
+            .zip(given)
             .any(|(a, b)| (a - b).abs() > 0.1 * a.abs().max(b.abs()));
         apart.then(|| {
             format!(
-                "the model was trained on one robot (fingerprint {}), and the demonstration's robot answers rules otherwise ({columns_named} {} against the model's {}): its answers may be off; a model trained on many robots reads it (models/lshape_robots.onnx for L-shapes, models/window_robots.onnx for windows; MODELS.md \"Between robots\")",
+                "the model was trained on one robot (fingerprint {}), and the demonstration's robot answers rules otherwise ({COLUMNS_NAMED} {} against the model's {}): its answers may be off; a model trained on many robots reads it (models/lshape_robots.onnx for L-shapes, models/window_robots.onnx for windows; MODELS.md \"Between robots\")",
                 self.fingerprint,
-                columns(&given),
+                columns(given),
                 columns(&trained)
             )
         })
     }
+}
+
+/// The robot columns, as warnings name them.
+const COLUMNS_NAMED: &str = "reach, damping ratio, tilt rate, tilt damping ratio";
+
+/// A many-robot model's warning: `given` over 5 % outside the columns' drawn ranges.
+fn outside_the_drawn_robots(given: &[f64; 4]) -> Option<String> {
+    let ranges = crate::dataset::column_ranges();
+    let outside = given
+        .iter()
+        .zip(&ranges)
+        .any(|(c, (lo, hi))| *c < lo * 0.95 || *c > hi * 1.05);
+    outside.then(|| {
+        let seen: Vec<String> = ranges
+            .iter()
+            .map(|(lo, hi)| format!("{lo:.2} to {hi:.2}"))
+            .collect();
+        format!(
+            "the demonstration's robot ({COLUMNS_NAMED} {}) is outside the robots the model was trained on ({}): its answers may be off (MODELS.md \"Between robots\")",
+            columns(given),
+            seen.join(" / ")
+        )
+    })
 }
 
 fn columns(c: &[f64; 4]) -> String {

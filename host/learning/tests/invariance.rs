@@ -27,7 +27,9 @@ fn demonstrations(seed: u64) -> Vec<(Vec<knack_formats::Sample>, knack_formats::
             let part = workpiece(family, seed * 10 + i as u64);
             let path = host_path(&Segmenter::default().tag(&part.path())).unwrap();
             let rules = RuleSet::new(&draw_rules(&mut rng)).unwrap();
-            let demo = demonstrate(&*path, &rules, ControlParams::default()).unwrap();
+            let demo = demonstrate(&*path, &rules, ControlParams::default())
+                .unwrap()
+                .samples;
             (demo, part.mesh)
         })
         .collect()

@@ -16,7 +16,8 @@ fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
         &RuleSet::new(rules).unwrap(),
         knack_core::ControlParams::default(),
     )
-    .unwrap();
+    .unwrap()
+    .samples;
     let far = knack_geometry::skeleton::Skeleton::default();
     straight_steady_state(&features(&demo, Pace::of(&ControlParams::default()), &far))
 }

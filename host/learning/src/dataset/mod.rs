@@ -188,9 +188,9 @@ pub fn demonstrate<const N: usize>(
     path: &Path<N>,
     rules: &RuleSet,
     params: ControlParams,
-) -> Result<Vec<Sample>, SimulateError> {
+) -> Result<Demonstration, SimulateError> {
     let exact = Recording::default().recorder(params.rate_hz, 0);
-    Ok(demonstrate_recorded(path, rules, params, exact)?.samples)
+    demonstrate_recorded(path, rules, params, exact)
 }
 
 /// A demonstration's samples, and the rules that acted on some tick of it.
@@ -361,9 +361,8 @@ mod tests {
 
     /// The generator's demonstration of `rules` on `path`, recorded exactly.
     fn demonstration(path: &knack_live::HostPath, rules: &[Rule; 3]) -> Demonstration {
-        let (set, params) = (RuleSet::new(rules).unwrap(), ControlParams::default());
-        let exact = Recording::default().recorder(params.rate_hz, 0);
-        demonstrate_recorded(path, &set, params, exact).unwrap()
+        let set = RuleSet::new(rules).unwrap();
+        demonstrate(path, &set, ControlParams::default()).unwrap()
     }
 
     /// Asserts what a label promises: the rules as shown make the same demonstration, to the

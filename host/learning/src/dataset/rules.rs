@@ -99,7 +99,7 @@ pub fn draw_rules(rng: &mut impl Rng) -> [Rule; 2] {
 /// on a part without corners; such a rule leaves no trace: without it the tool's poses are the
 /// same to the bit, and no method could read it from the motion. The reference labels it
 /// active (docs/design.md).
-pub fn as_shown(rules: [Rule; 3], acted: u8) -> [Rule; 3] {
+pub fn as_shown<const N: usize>(rules: [Rule; N], acted: u8) -> [Rule; N] {
     let mut shown = rules;
     for (i, rule) in shown.iter_mut().enumerate() {
         if rule.target != Target::None && acted & (1 << i) == 0 {
