@@ -64,14 +64,16 @@ fi
 qemu-system-arm --version | head -1
 
 # The Python environment installs in the background while Rust builds: it waits on the network
-# and the disk more than on the CPU. The trainer smoke waits for it.
+# and the disk more than on the CPU. The trainer smoke waits for it. No bytecode is compiled at
+# install (a third of the install's CPU, taken from the build): Python compiles the modules
+# the checks import, when they first import them.
 stage "python environment (train/.venv, pinned in train/pyproject.toml): started in the background"
 python_log=$(mktemp)
 (
   if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime, scipy, mcap, mcap_ros2" 2>/dev/null; then
     python3 -m venv train/.venv
     train/.venv/bin/pip install -q --upgrade pip
-    train/.venv/bin/pip install -q -e train
+    train/.venv/bin/pip install -q --no-compile -e train
   fi
 ) >"$python_log" 2>&1 &
 python_job=$!
@@ -88,12 +90,18 @@ export CLIPPY_ARGS="-D__CLIPPY_HACKERY__warnings__CLIPPY_HACKERY__"
 
 # The firmware is its own workspace and links knack-core with default features: clippy as the
 # compiler's wrapper there lints both (cargo caps lints, and so clippy, for registry crates).
-stage "knack-core for thumbv7em-none-eabihf (every feature; then default features, in the firmware; no std, no dev-deps), linted by clippy"
-cargo build -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
+# Every feature is checked (type-checked and linted, no code generated: nothing links a library
+# alone); the firmware then compiles and links knack-core for real.
+stage "knack-core for thumbv7em-none-eabihf (every feature checked; then default features built, in the firmware; no std, no dev-deps), linted by clippy"
+cargo check -p knack-core --target thumbv7em-none-eabihf --release --locked --all-features
 (cd firmware && RUSTC_WORKSPACE_WRAPPER="" RUSTC_WRAPPER="$clippy_driver" cargo build --release --locked)
 
-stage "build: every target of the workspace, release profile, linted by clippy"
-cargo test --workspace --all-targets --release --locked --no-run
+# What the tests run (libraries' and binaries' unit tests where they have any, `test = true`;
+# integration tests, and the binaries they call) and the benchmarks (with the bench binaries).
+# No test harness is built for a binary without unit tests, and the fuzz targets are built by
+# the fuzz stage alone, instrumented and linted.
+stage "build: every library, binary, test and benchmark of the workspace, release profile, linted by clippy"
+cargo test --workspace --tests --benches --release --locked --no-run
 
 stage "tests"
 cargo test --workspace --release --locked

@@ -35,9 +35,12 @@ for p in knack-core knack-formats knack-geometry knack-shm knack-live knack-lear
            --config "profile.release.package.$p.overflow-checks=true"
            --config "profile.release.package.$p.codegen-units=16")
 done
-RUSTC_WORKSPACE_WRAPPER="$PWD/fuzz/instrument.sh" \
+# A wrapper of the caller's (./test.sh's clippy-driver) still compiles knack's crates, after the
+# instrumentation is added (fuzz/instrument.sh).
+KNACK_LINT="${RUSTC_WORKSPACE_WRAPPER:-}" RUSTC_WORKSPACE_WRAPPER="$PWD/fuzz/instrument.sh" \
   cargo build --release --quiet -p knack-fuzz --bins "${config[@]}"
-# The test build puts uninstrumented binaries of the same names in target/release: run copies.
+# A plain build (`cargo build --workspace`) puts uninstrumented binaries of the same names in
+# target/release: run copies.
 bin=target/fuzz-bin
 mkdir -p "$bin"
 for t in "${targets[@]}"; do cp "target/release/$t" "$bin/$t"; done
