@@ -64,16 +64,16 @@ fi
 qemu-system-arm --version | head -1
 
 # The Python environment installs in the background while Rust builds: it waits on the network
-# and the disk more than on the CPU. The trainer smoke waits for it. No bytecode is compiled at
-# install (a third of the install's CPU, taken from the build): Python compiles the modules
-# the checks import, when they first import them.
+# and the disk more than on the CPU. The trainer smoke waits for it. (Its bytecode is compiled
+# at install, a third of the install's CPU: without it every Python process here compiles torch
+# again where PYTHONDONTWRITEBYTECODE is set, 27 s more for the smoke stage.)
 stage "python environment (train/.venv, pinned in train/pyproject.toml): started in the background"
 python_log=$(mktemp)
 (
   if ! train/.venv/bin/python -c "import knack_train, torch, onnx, onnxruntime, scipy, mcap, mcap_ros2" 2>/dev/null; then
     python3 -m venv train/.venv
     train/.venv/bin/pip install -q --upgrade pip
-    train/.venv/bin/pip install -q --no-compile -e train
+    train/.venv/bin/pip install -q -e train
   fi
 ) >"$python_log" 2>&1 &
 python_job=$!

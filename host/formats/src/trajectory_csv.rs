@@ -360,10 +360,14 @@ impl<W: Write + Send> TrajectoryWriter<W> {
 #[inline(always)]
 fn push_row(columns: &mut Columns<12>, line: &mut Line, r: &Row, seconds: &Seconds) {
     seconds.push(line, r.tick);
-    let values = r.position.iter().chain(&r.orientation).chain(&r.velocity);
-    for (k, v) in values.chain([&r.speed]).enumerate() {
+    let ([x, y, z], [w, i, j, k], [vx, vy, vz]) = (r.position, r.orientation, r.velocity);
+    // An array of fixed length, which the compiler unrolls (a chain of iterators it does not).
+    for (c, v) in [x, y, z, w, i, j, k, vx, vy, vz, r.speed]
+        .into_iter()
+        .enumerate()
+    {
         line.push(b',');
-        columns.push_f32(k, line, *v);
+        columns.push_f32(c, line, v);
     }
     line.push(b',');
     line.push_short(r.segment.map_or("none", SegmentClass::name).as_bytes());
