@@ -98,9 +98,10 @@ cargo check -p knack-core --target thumbv7em-none-eabihf --release --locked --al
 
 # What the tests run (libraries' and binaries' unit tests where they have any, `test = true`;
 # integration tests, and the binaries they call) and the benchmarks (with the bench binaries).
-# No test harness is built for a binary without unit tests, and the fuzz targets are built by
-# the fuzz stage alone, instrumented and linted.
-stage "build: every library, binary, test and benchmark of the workspace, release profile, linted by clippy"
+# A binary gets a test harness only where its `test` flag is true (knack's binaries have no unit
+# tests and set it false, and `bench` too), and the fuzz targets are built by the fuzz stage
+# alone, instrumented and linted.
+stage "build: the libraries, binaries, tests and benchmarks of the workspace (the fuzz targets in the fuzz stage), release profile, linted by clippy"
 cargo test --workspace --tests --benches --release --locked --no-run
 
 stage "tests"

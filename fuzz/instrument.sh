@@ -12,8 +12,7 @@ shift
 case " $* " in
 *" --crate-name build_script_"*) exec "$rustc" "$@" ;;
 *" --crate-name knack_"* | *" --crate-type bin "*)
-    # shellcheck disable=SC2086 # KNACK_LINT is a path or nothing
-    exec ${KNACK_LINT:-} "$rustc" "$@" -Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
+    exec ${KNACK_LINT:+"$KNACK_LINT"} "$rustc" "$@" -Cpasses=sancov-module -Cllvm-args=-sanitizer-coverage-level=4 \
         -Cllvm-args=-sanitizer-coverage-inline-8bit-counters -Cllvm-args=-sanitizer-coverage-pc-table \
         -Cllvm-args=-sanitizer-coverage-trace-compares --cfg fuzzing
     ;;

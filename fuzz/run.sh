@@ -36,7 +36,9 @@ for p in knack-core knack-formats knack-geometry knack-shm knack-live knack-lear
            --config "profile.release.package.$p.codegen-units=16")
 done
 # A wrapper of the caller's (./test.sh's clippy-driver) still compiles knack's crates, after the
-# instrumentation is added (fuzz/instrument.sh).
+# instrumentation is added (fuzz/instrument.sh). Cargo does not see the caller's wrapper in its
+# fingerprints: crates built by a run without it are not linted again by a run with it until
+# they change (a fresh clone's ./test.sh lints them all).
 KNACK_LINT="${RUSTC_WORKSPACE_WRAPPER:-}" RUSTC_WORKSPACE_WRAPPER="$PWD/fuzz/instrument.sh" \
   cargo build --release --quiet -p knack-fuzz --bins "${config[@]}"
 # A plain build (`cargo build --workspace`) puts uninstrumented binaries of the same names in
