@@ -374,8 +374,8 @@ pub fn straight_pace(features: &[[f32; FEATURES]]) -> Option<f32> {
     speeds.get(speeds.len() / 2).copied()
 }
 
-/// Largest spread of the middle 40 % of a steady-state reading (speed factor, or radians) for
-/// [`straight_steady_state`] to count the straights as settled.
+/// Width of a steady state for [`straight_steady_state`] (speed factor, or radians): the
+/// densest stretch of the speeds, the middle 40 % of the leans.
 pub const SETTLED_SPREAD: f32 = 0.02;
 
 /// Straight steps within this many steps (of [`SAMPLE_SPACING`]) of a corner step are left out
@@ -404,17 +404,32 @@ fn settled_straights(features: &[[f32; FEATURES]]) -> Vec<bool> {
     keep
 }
 
+/// How far from the neutral value (speed factor 1, lean 0 rad) a settled straight step must lie
+/// to count towards a straight rule's reading, speed and lean. Steps closer are where no
+/// straight rule acts: a transit between strokes (a T-shape's runs back along the bar it
+/// painted, a window's between its bars) or a straight without a rule. For the speed, half the
+/// smallest deviation an active rule has (0.1), which also leaves out the transit's ramps; for
+/// the lean a quarter of that, so that a small tilt swinging about its value keeps its swings.
+pub const NEUTRAL_BAND: [f32; 2] = [0.05, 0.025];
+
+/// Share of the off-neutral settled speeds the densest stretch must hold for a reading.
+const PLATEAU_SHARE: f32 = 0.4;
+
 /// What a demonstration shows on its straight steps (corner flag 0, away from corners by
-/// [`SETTLING_STEPS`]), read from its features:
-/// the median speed (over the nominal speed), and the median lean of the tool (the angle between
-/// its spray axis and the plane normal to the direction of travel: positive when the axis leans
-/// along it, the orientation rule's sign). On straights the
-/// controller settles, so where a rule acts there these are its value: knack-core holds a
-/// velocity rule's speed and an orientation rule's tilt closely in steady state. Each reading
-/// is given only where the straights did settle: the middle 40 % of the steps within
-/// [`SETTLED_SPREAD`]. Short, fast demonstrations do not (the tool's tilt is underdamped and
-/// swings over a whole L-shape arm at three times the nominal speed), nor do short straights
-/// (a T-shape's stem). How close the readings come on the test sets is in MODELS.md.
+/// [`SETTLING_STEPS`]), read from its features: the speed (over the nominal speed) and the
+/// lean of the tool (the angle between its spray axis and the plane normal to the direction of
+/// travel: positive when the axis leans along it, the orientation rule's sign) at which they
+/// settle. On straights the controller settles, so where a rule acts there these are its value:
+/// knack-core holds a velocity rule's speed and an orientation rule's tilt closely in steady
+/// state. Both readings leave out the settled steps at the neutral value ([`NEUTRAL_BAND`]), so
+/// a transit at the nominal pace and orientation (a recording does not mark its strokes) does
+/// not pull them, however long. The speed is the median of the densest stretch
+/// [`SETTLED_SPREAD`] wide of the rest ([`plateau`]), the lean the median of the rest where
+/// its middle 40 % lie within [`SETTLED_SPREAD`] ([`settled`]: a tilt's swings cluster at their
+/// turning points, which a densest stretch would read). Short, fast demonstrations do not
+/// settle (the tool's tilt is underdamped and swings over a whole L-shape arm at three times the
+/// nominal speed), nor do short straights. How close the readings come on the test sets is in
+/// MODELS.md.
 pub fn straight_steady_state(features: &[[f32; FEATURES]]) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
@@ -422,13 +437,74 @@ pub fn straight_steady_state(features: &[[f32; FEATURES]]) -> [Option<f32>; 2] {
         .filter(|(_, keep)| *keep)
         .map(|(f, _)| (f[SPEED], f[LEAN].clamp(-1.0, 1.0).asin()))
         .unzip();
-    [settled(speeds), settled(leans)]
+    [
+        plateau(speeds, 1.0, NEUTRAL_BAND[0], 1),
+        settled(leans, 0.0, NEUTRAL_BAND[1]),
+    ]
 }
 
-/// The median of `values` if the middle 40 % of them (30th to 70th percentile) lie within
-/// [`SETTLED_SPREAD`]: the median is then on the plateau, however long the ramps into it (a
-/// straight run at three times the nominal speed spends a quarter of its steps getting there).
-fn settled(mut values: Vec<f32>) -> Option<f32> {
+/// Fewest steps (of [`SAMPLE_SPACING`]) a node's plateau must hold for
+/// [`proximity_steady_state`]: 32 mm of path (3, 5, 8, 10, 15 and 20 tried on the window
+/// validation split: 8 to 15 the closest).
+pub const PROXIMITY_PLATEAU_STEPS: usize = 8;
+
+/// The speed (over the nominal speed) at which a demonstration settles near the nodes of one
+/// type (`node` 0: edges, 1: crossings; another gives none), closer than `threshold` metres (the proximity rule's
+/// reach), on straight steps (corner flag 0): where a proximity rule wins on the force there,
+/// its factor. Leaves out the steps at the straights' own speed (`straight`, the class's
+/// reading, or the nominal where there is none: the proximity rule is out-voted there, or the
+/// tool is in transit, where no proximity rule acts), within [`NEUTRAL_BAND`]; then the median
+/// of the densest stretch [`SETTLED_SPREAD`] wide of the rest, given where it holds 40 % of
+/// them and at least [`PROXIMITY_PLATEAU_STEPS`]. A short reach gives none: the tool is still
+/// settling into the node's speed when it leaves.
+pub fn proximity_steady_state(
+    features: &[[f32; FEATURES]],
+    node: usize,
+    threshold: f32,
+    straight: Option<f32>,
+) -> Option<f32> {
+    let column = *[EDGE_NEAR, EDGE_NEAR + 1].get(node)?;
+    let within = threshold / NEAR_RANGE;
+    let near: Vec<f32> = features
+        .iter()
+        .filter(|f| f[CORNER_FLAG] == 0.0 && f[column] < within)
+        .map(|f| f[SPEED])
+        .filter(|v| (v - 1.0).abs() > NEUTRAL_BAND[0])
+        .collect();
+    let class = straight.unwrap_or(1.0);
+    plateau(near, class, NEUTRAL_BAND[0], PROXIMITY_PLATEAU_STEPS)
+}
+
+/// The median of the densest stretch [`SETTLED_SPREAD`] wide of the `values` off `neutral` by
+/// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least `fewest`: the speed's plateau, even where a
+/// proximity rule holds another one over a third of the straights, or a fast run's ramps fill
+/// the middle percentiles.
+fn plateau(mut values: Vec<f32>, neutral: f32, band: f32, fewest: usize) -> Option<f32> {
+    values.retain(|v| (v - neutral).abs() > band);
+    values.sort_by(f32::total_cmp);
+    let (mut densest, mut start) = (0..0, 0);
+    for end in 0..values.len() {
+        while values[end] - values[start] > SETTLED_SPREAD {
+            start += 1;
+        }
+        if end + 1 - start > densest.len() {
+            densest = start..end + 1;
+        }
+    }
+    let stretch = &values[densest];
+    let enough =
+        stretch.len() >= fewest && stretch.len() as f32 >= PLATEAU_SHARE * values.len() as f32;
+    enough
+        .then(|| stretch.get(stretch.len() / 2).copied())
+        .flatten()
+}
+
+/// The median of `values` off `neutral` by more than `band`, if the middle 40 % of
+/// them (30th to 70th percentile) lie within [`SETTLED_SPREAD`]: the median is then on the
+/// plateau, however long the ramps into it (a straight run at three times the nominal speed
+/// spends a quarter of its steps getting there).
+fn settled(mut values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
+    values.retain(|v| (v - neutral).abs() > band);
     values.sort_by(f32::total_cmp);
     let at = |tenths: usize| values.get(values.len() * tenths / 10).copied();
     let (low, median, high) = (at(3)?, at(5)?, at(7)?);

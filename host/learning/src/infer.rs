@@ -18,8 +18,8 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, pace_warning, prepare, straight_pace, straight_steady_state, travel, Pace, FEATURES,
-    FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
+    features, pace_warning, prepare, proximity_steady_state, straight_pace, straight_steady_state,
+    travel, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
 };
 use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
 use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
@@ -571,7 +571,10 @@ impl RuleModel {
         };
         if let Some(p) = p {
             let (pc, pp) = pick(&p);
-            inference.rules.push(proximity_rule(pc, raw[2], raw[3]));
+            let velocity = inference.rules[0];
+            let straight = (velocity.target == Target::Straight).then_some(velocity.value);
+            let factor = proximity_steady_state(features, pc, raw[3], straight).unwrap_or(raw[2]);
+            inference.rules.push(proximity_rule(pc, factor, raw[3]));
             inference.confidence.push(pp);
             inference.class_index.push(pc);
         }

@@ -47,6 +47,9 @@ pub struct ValueError {
 pub struct Injected {
     pub velocity_scale: ValueError,
     pub orientation_offset: ValueError,
+    /// The proximity factor's, for a model with the proximity head.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub proximity_scale: Option<ValueError>,
 }
 
 /// F1 and MAE of the proximity rule, and the MAE of its threshold, metres.
@@ -191,6 +194,7 @@ impl Metrics {
             orientation_offset: ValueError {
                 mae: injected.orientation_offset.mae,
             },
+            proximity_scale: injected.proximity_scale.map(|p| ValueError { mae: p.mae }),
         });
         self
     }

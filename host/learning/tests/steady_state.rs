@@ -4,7 +4,7 @@
 use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::dataset::demonstrate;
-use knack_learning::features::{features, straight_steady_state};
+use knack_learning::features::{features, proximity_steady_state, straight_steady_state};
 use knack_learning::features::{Pace, FEATURES, LEAN, SPEED};
 use knack_live::host_path;
 
@@ -31,52 +31,95 @@ fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {
     }
 }
 
-/// Every reading given is within 0.002 of the rule. The window's straights settle at every
-/// speed, the L-shape's at all but three times the nominal (where the tilt still swings and the
-/// speed still climbs); this T-shape's short straights settle only in speed, below nominal.
+/// How close a reading must come, a fifth to a half of the network's error on straight rules
+/// (MODELS.md): a speed factor within 0.01, a tilt within 0.01 rad. A fast demonstration's
+/// short straights still climb the last thousandths to a fast rule's speed (an L-shape's arm at
+/// 2.9 times the nominal reads 0.0065 low) and hold a small tilt's swings (a T-shape's at 1.6
+/// times reads 0.004 rad high).
+const WITHIN: [f32; 2] = [0.01, 0.01];
+
+/// The straight readings of `family`'s demonstration with a straight velocity rule `k` and a
+/// straight tilt `theta`, each checked within [`WITHIN`] where it is given.
+fn checked_reading(family: Family, k: f32, theta: f32) -> [Option<f32>; 2] {
+    use RuleKind::{OrientationOffset, VelocityScale};
+    let read = reading(
+        family,
+        &[
+            rule(VelocityScale, Target::Straight, k),
+            rule(OrientationOffset, Target::Straight, theta),
+        ],
+    );
+    eprintln!("{}: k {k}, tilt {theta}: read {read:?}", family.name());
+    for ((truth, read), within) in [k, theta].into_iter().zip(read).zip(WITHIN) {
+        if let Some(read) = read {
+            let off = (read - truth).abs();
+            assert!(off < within, "{}: {truth} read {read}", family.name());
+        }
+    }
+    read
+}
+
+/// Every reading given is within [`WITHIN`] of the rule, and 20 of the 24 are given. The
+/// window's straights settle at every speed, the L-shape's at all but three times the nominal
+/// (where the tilt still swings); this T-shape's short straights settle in speed below three
+/// times the nominal and in tilt in two of the four draws, its long transit at the nominal pace
+/// left out of the reading.
 #[test]
 fn straight_rules_read_back_where_the_straights_settle() {
-    use RuleKind::{OrientationOffset, VelocityScale};
     let mut given = 0;
     for family in [Family::Lshape, Family::Window, Family::Tshape] {
         for (k, theta) in [(2.9, 0.45), (0.3, -0.2), (1.6, 0.1), (0.8, -0.45)] {
-            let read = reading(
-                family,
-                &[
-                    rule(VelocityScale, Target::Straight, k),
-                    rule(OrientationOffset, Target::Straight, theta),
-                ],
-            );
-            eprintln!("{}: k {k}, tilt {theta}: read {read:?}", family.name());
-            for (truth, read) in [k, theta].into_iter().zip(read) {
-                if let Some(read) = read {
-                    assert!(
-                        (read - truth).abs() < 0.002,
-                        "{}: {truth} read {read}",
-                        family.name()
-                    );
-                    given += 1;
-                }
-            }
+            given += checked_reading(family, k, theta).iter().flatten().count();
         }
     }
-    assert!(given >= 15, "only {given} of 24 readings given");
+    assert!(given >= 20, "only {given} of 24 readings given");
 }
 
+/// Invariant: a straight rule drawn from the whole range an active rule has (factor 0.1 to 0.9
+/// or 1.1 to 3, tilt ±0.1 to 0.5 rad) on a family whose transits run at the nominal pace and
+/// orientation (a T-shape's back along the bar it painted, a window's between its bars) reads
+/// back within [`WITHIN`] wherever it is given, and the speed is given for every factor below
+/// nominal: the transit is not part of the plateau.
 #[test]
-fn rules_on_corners_leave_the_straights_at_nominal() {
+fn a_transit_at_the_nominal_pace_does_not_pull_the_reading() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+    let mut slow = 0;
+    for draw in 0..40 {
+        let family = [
+            Family::Tshape,
+            Family::Window,
+            Family::Ushape,
+            Family::Lshape,
+        ][draw % 4];
+        let k = if rng.random_bool(0.5) {
+            rng.random_range(0.1..0.9)
+        } else {
+            rng.random_range(1.1..3.0)
+        };
+        let theta = rng.random_range(0.1..0.5) * if rng.random_bool(0.5) { 1.0 } else { -1.0 };
+        let read = checked_reading(family, k, theta);
+        if k < 1.0 {
+            assert!(read[0].is_some(), "{}: k {k} not read", family.name());
+            slow += 1;
+        }
+    }
+    assert!(slow >= 10, "only {slow} slow draws");
+}
+
+/// Invariant: where only corner rules act, the straights sit at the neutral values, which are
+/// no straight rule's: no reading is given (the network's value stands).
+#[test]
+fn rules_on_corners_give_no_straight_reading() {
     use RuleKind::{OrientationOffset, VelocityScale};
-    let [Some(speed), Some(tilt)] = reading(
+    let read = reading(
         Family::Window,
         &[
             rule(VelocityScale, Target::Corner, 0.3),
             rule(OrientationOffset, Target::Corner, 0.4),
         ],
-    ) else {
-        panic!("the window's straights settle at nominal")
-    };
-    assert!((speed - 1.0).abs() < 0.002, "read {speed}");
-    assert!(tilt.abs() < 0.002, "read {tilt}");
+    );
+    assert_eq!(read, [None, None], "read {read:?}");
 }
 
 #[test]
@@ -92,5 +135,53 @@ fn no_reading_without_settled_straights() {
         speed, None,
         "speeds 1.0 to 1.7 of nominal are no steady state"
     );
-    assert_eq!(tilt, Some(0.0));
+    assert_eq!(tilt, None, "a lean of 0 is no straight rule's");
+}
+
+/// Invariant: a proximity rule drawn as the reference draws it (crossing or edge, threshold 20
+/// to 80 mm, factor 0.5 to 0.9 or 1.1 to 1.5) on random windows, beside a straight velocity
+/// rule half the time, reads back from the speed near its nodes within 0.015 wherever a reading
+/// is given (a fifth of the network's factor MAE, 0.078: MODELS.md). Not every rule gives one:
+/// a short reach, a rule the straights out-vote, a window without crossings; 13 of these 30 do.
+#[test]
+fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
+    let mut given = 0;
+    for draw in 0..30u64 {
+        let part = workpiece(Family::Window, 100 + draw);
+        let node = [Target::Crossing, Target::Edge][draw as usize % 2];
+        let factor = if rng.random_bool(0.5) {
+            rng.random_range(0.5..0.9)
+        } else {
+            rng.random_range(1.1..1.5)
+        };
+        let threshold = rng.random_range(0.02..0.08);
+        let k = if rng.random_bool(0.5) {
+            rng.random_range(0.5..2.0)
+        } else {
+            1.0
+        };
+        let rules = [
+            rule(RuleKind::VelocityScale, Target::Straight, k),
+            Rule::proximity(node, factor, threshold),
+        ];
+        let path = host_path(&Segmenter::default().tag(&part.path())).unwrap();
+        let robot = ControlParams::default();
+        let demo = demonstrate(&*path, &RuleSet::new(&rules).unwrap(), robot)
+            .unwrap()
+            .samples;
+        let f = features(&demo, Pace::of(&robot), &part.skeleton);
+        let index = usize::from(node == Target::Crossing);
+        let read = proximity_steady_state(&f, index, threshold, (k != 1.0).then_some(k));
+        eprintln!("{node:?} {factor} within {threshold} beside straight {k}: read {read:?}");
+        if let Some(read) = read {
+            assert!(
+                (read - factor).abs() < 0.015,
+                "{node:?}: {factor} read {read}"
+            );
+            given += 1;
+        }
+    }
+    assert!(given >= 13, "only {given} of 30 read");
 }
