@@ -103,8 +103,23 @@ def main():
     p.add_argument("--out", required=True)
     args = p.parse_args()
     model = RuleNet.from_checkpoint(args.checkpoint)
-    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out,
-           train=load_split(args.data, "train"))
+    train = load_split(args.data, "train")
+    if "trajectory.held" not in torch.load(args.checkpoint, weights_only=True):
+        # A checkpoint from before 0.10: its constant columns are held from now on, in the
+        # checkpoint too, so that the trainer's scores and knack's stay the same.
+        model.trajectory.hold(train)
+        torch.save(model.state_dict(), args.checkpoint)
+        print(f"{args.checkpoint}: holds feature columns {held_names(model, args.data)}")
+    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out, train=train)
+
+
+def held_names(model, data):
+    """The names of the feature columns `model` holds (`TrajectoryEncoder.hold`)."""
+    from .data import load_manifest
+
+    names = load_manifest(data)["features"]
+    held = model.trajectory.held
+    return {n: float(h) for n, h in zip(names, held) if not torch.isnan(h)}
 
 
 if __name__ == "__main__":

@@ -95,6 +95,7 @@ def train(args):
     vmean, vstd = value_statistics(tr)
     fmean, fstd = feature_statistics(manifest)
     model = RuleNet(fmean, fstd, vmean, vstd)
+    model.trajectory.hold(tr)
     opt = torch.optim.AdamW(model.parameters(), lr=args.lr, weight_decay=1e-2)
     steps = args.epochs * len(batches(tr, args.batch_size))
     schedule = torch.optim.lr_scheduler.OneCycleLR(opt, max_lr=args.lr, total_steps=max(steps, 1), pct_start=0.15)
