@@ -571,9 +571,16 @@ impl RuleModel {
         };
         if let Some(p) = p {
             let (pc, pp) = pick(&p);
-            let velocity = inference.rules[0];
-            let straight = (velocity.target == Target::Straight).then_some(velocity.value);
-            let factor = proximity_steady_state(features, pc, raw[3], straight).unwrap_or(raw[2]);
+            // The straights' own speed: their reading where a straight rule acts, the nominal
+            // where none does; unknown where a straight rule's straights did not settle, and
+            // then the proximity factor is the network's.
+            let straights = match (target_of(vc), steady[0]) {
+                (Target::Straight, read) => read.map(Some),
+                _ => Some(None),
+            };
+            let factor = straights
+                .and_then(|s| proximity_steady_state(features, pc, raw[3], s))
+                .unwrap_or(raw[2]);
             inference.rules.push(proximity_rule(pc, factor, raw[3]));
             inference.confidence.push(pp);
             inference.class_index.push(pc);
