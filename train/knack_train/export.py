@@ -90,36 +90,32 @@ def check(model, path, args):
 def main():
     """Re-export a trained checkpoint (NAME.pt) without training:
 
-        python -m knack_train.export --checkpoint models/NAME.pt --data DATA --out models/NAME.onnx
+        python -m knack_train.export --checkpoint models/NAME.pt --data DATA --out models/NAME.onnx [--hold]
     """
     import argparse
 
-    from .data import load_manifest, load_split
+    from .data import features_for, load_manifest, load_split
     from .model import RuleNet
 
     p = argparse.ArgumentParser(description=main.__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--checkpoint", required=True)
     p.add_argument("--data", required=True, help="the dataset the checkpoint was trained on (manifest, test split)")
     p.add_argument("--out", required=True)
+    p.add_argument("--hold", action="store_true",
+                   help="hold the feature columns the training split never varied (TrajectoryEncoder.hold), as the "
+                        "trainer does, for a checkpoint trained before it did; the checkpoint is rewritten once the "
+                        "export has succeeded")
     args = p.parse_args()
     model = RuleNet.from_checkpoint(args.checkpoint)
-    train = load_split(args.data, "train")
-    if "trajectory.held" not in torch.load(args.checkpoint, weights_only=True):
-        # A checkpoint from before 0.10: its constant columns are held from now on, in the
-        # checkpoint too, so that the trainer's scores and knack's stay the same.
+    names = features_for(args.data, model.trajectory.mean.numel())
+    train = load_split(args.data, "train", names)
+    if args.hold:
         model.trajectory.hold(train)
+    export(model, load_manifest(args.data), load_split(args.data, "test", names), args.out, train=train)
+    if args.hold:
         torch.save(model.state_dict(), args.checkpoint)
-        print(f"{args.checkpoint}: holds feature columns {held_names(model, args.data)}")
-    export(model, load_manifest(args.data), load_split(args.data, "test"), args.out, train=train)
-
-
-def held_names(model, data):
-    """The names of the feature columns `model` holds (`TrajectoryEncoder.hold`)."""
-    from .data import load_manifest
-
-    names = load_manifest(data)["features"]
-    held = model.trajectory.held
-    return {n: float(h) for n, h in zip(names, held) if not torch.isnan(h)}
+        held = {n: float(h) for n, h in zip(names, model.trajectory.held) if not torch.isnan(h)}
+        print(f"{args.checkpoint}: holds feature columns {held}")
 
 
 if __name__ == "__main__":

@@ -133,18 +133,16 @@ class TrajectoryEncoder(nn.Module):
     def hold(self, split):
         """Holds each feature column that is the same on every step of `split` (the training
         split) at that value: the network never saw it vary, so its answer to another value is
-        untrained. A general model's freeform parts have no skeleton nodes, and the node
-        distances of a T-shape's junction moved its values by 0.04 to 0.05 (MODELS.md)."""
+        untrained (the general models' freeform parts have no crossing: MODELS.md)."""
         lo, hi = split.features.min(0), split.features.max(0)
-        held = np.where(lo == hi, lo, np.nan).astype(np.float32)
-        self.held = torch.from_numpy(held)
+        self.held.copy_(torch.from_numpy(np.where(lo == hi, lo, np.nan).astype(np.float32)))
 
     def forward(self, features, mask):
         # Padding is zeroed after every layer, so a padded batch computes exactly what each
         # sequence computes alone (what the Rust side runs, one demonstration at a time).
         held = ~torch.isnan(self.held)
         if held.any():  # in the graph only where a column is held (`hold`)
-            features = features * (~held).float() + torch.where(held, self.held, 0.0)
+            features = torch.where(held, self.held, features)
         m = mask.unsqueeze(1)
         h = torch.cat([features.transpose(1, 2) * m, m], 1)
         h = torch.relu(nn.functional.conv1d(h, *self.first_conv(), padding=1)) * m
@@ -204,7 +202,7 @@ class RuleNet(nn.Module):
         state = torch.load(path, weights_only=True)
         model = cls(state["trajectory.mean"].tolist(), state["trajectory.std"].tolist(),
                     state["value_mean"].tolist(), state["value_std"].tolist())
-        # Checkpoints before 0.10 hold no column (`TrajectoryEncoder.hold`).
+        # Checkpoints from before the hold hold no column (`TrajectoryEncoder.hold`).
         state.setdefault("trajectory.held", model.trajectory.held)
         model.load_state_dict(state)
         return model

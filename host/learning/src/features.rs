@@ -31,7 +31,7 @@
 //! any rotation or translation of the scene, and any roll of the tool about its spray axis,
 //! give the same features (docs/design.md#features).
 
-use knack_core::{SegmentClass, Vec3};
+use knack_core::{SegmentClass, Target, Vec3};
 use knack_formats::Sample;
 use knack_geometry::skeleton::Skeleton;
 use knack_geometry::Segmenter;
@@ -374,8 +374,8 @@ pub fn straight_pace(features: &[[f32; FEATURES]]) -> Option<f32> {
     speeds.get(speeds.len() / 2).copied()
 }
 
-/// Width of a steady state for [`straight_steady_state`] (speed factor, or radians): the
-/// densest stretch of the speeds, the middle 40 % of the leans.
+/// Width of a steady state for [`straight_steady_state`] and [`proximity_steady_state`] (speed
+/// factor, or radians): the densest stretch of the speeds, the middle 40 % of the leans.
 pub const SETTLED_SPREAD: f32 = 0.02;
 
 /// Straight steps within this many steps (of [`SAMPLE_SPACING`]) of a corner step are left out
@@ -404,16 +404,50 @@ fn settled_straights(features: &[[f32; FEATURES]]) -> Vec<bool> {
     keep
 }
 
-/// How far from the neutral value (speed factor 1, lean 0 rad) a settled straight step must lie
-/// to count towards a straight rule's reading, speed and lean. Steps closer are where no
-/// straight rule acts: a transit between strokes (a T-shape's runs back along the bar it
-/// painted, a window's between its bars) or a straight without a rule. For the speed, half the
-/// smallest deviation an active rule has (0.1), which also leaves out the transit's ramps; for
-/// the lean a quarter of that, so that a small tilt swinging about its value keeps its swings.
-pub const NEUTRAL_BAND: [f32; 2] = [0.05, 0.025];
+/// How far from the nominal speed (factor 1) a settled straight step's speed must lie to count
+/// towards a straight rule's reading: half the smallest deviation an active rule has (0.1).
+/// Steps closer are where no straight rule acts: a transit between strokes (a T-shape's runs
+/// back along the bar it painted, a window's between its bars), its ramps, or a straight
+/// without a rule.
+pub const SPEED_BAND: f32 = 0.05;
 
-/// Share of the off-neutral settled speeds the densest stretch must hold for a reading.
+/// The same for the lean, radians: a quarter of the smallest tilt, so that a small tilt
+/// swinging about its value keeps its swings.
+pub const TILT_BAND: f32 = 0.025;
+
+/// Share of the off-nominal settled speeds the densest stretch must hold for a reading.
 const PLATEAU_SHARE: f32 = 0.4;
+
+/// Fewest steps (of [`SAMPLE_SPACING`]) a speed plateau must hold for a reading: 32 mm of
+/// path (MODELS.md, "Injected values", says how it was chosen).
+pub const PLATEAU_STEPS: usize = 8;
+
+/// The reach of a predicted proximity rule, as the readings use it: the steps closer than its
+/// threshold to a node of its type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NodeReach {
+    column: usize,
+    within: f32,
+}
+
+impl NodeReach {
+    /// The reach of a rule targeting `target` (`edge` or `crossing`; another has none) with
+    /// `threshold` metres, capped at the distance features' range ([`NEAR_RANGE`]).
+    pub fn of(target: Target, threshold: f32) -> Option<Self> {
+        let column = match target {
+            Target::Edge => EDGE_NEAR,
+            Target::Crossing => EDGE_NEAR + 1,
+            _ => return None,
+        };
+        let within = threshold.clamp(0.0, NEAR_RANGE) / NEAR_RANGE;
+        Some(Self { column, within })
+    }
+
+    /// True on a step within the reach (a step with no node of the type in range reads 1).
+    fn holds(&self, step: &[f32; FEATURES]) -> bool {
+        step[self.column] < self.within.min(1.0)
+    }
+}
 
 /// What a demonstration shows on its straight steps (corner flag 0, away from corners by
 /// [`SETTLING_STEPS`]), read from its features: the speed (over the nominal speed) and the
@@ -421,65 +455,56 @@ const PLATEAU_SHARE: f32 = 0.4;
 /// travel: positive when the axis leans along it, the orientation rule's sign) at which they
 /// settle. On straights the controller settles, so where a rule acts there these are its value:
 /// knack-core holds a velocity rule's speed and an orientation rule's tilt closely in steady
-/// state. Both readings leave out the settled steps at the neutral value ([`NEUTRAL_BAND`]), so
-/// a transit at the nominal pace and orientation (a recording does not mark its strokes) does
-/// not pull them, however long. The speed is the median of the densest stretch
-/// [`SETTLED_SPREAD`] wide of the rest ([`plateau`]), the lean the median of the rest where
-/// its middle 40 % lie within [`SETTLED_SPREAD`] ([`settled`]: a tilt's swings cluster at their
-/// turning points, which a densest stretch would read). Short, fast demonstrations do not
-/// settle (the tool's tilt is underdamped and swings over a whole L-shape arm at three times the
-/// nominal speed), nor do short straights. How close the readings come on the test sets is in
-/// MODELS.md.
-pub fn straight_steady_state(features: &[[f32; FEATURES]]) -> [Option<f32>; 2] {
+/// state. Both readings leave out the settled steps at the nominal ([`SPEED_BAND`],
+/// [`TILT_BAND`]), so a transit at the nominal pace and orientation (a recording does not mark
+/// its strokes) does not pull them, however long, and the steps within `away` (a predicted
+/// proximity rule's reach, where its factor may hold the speed). The speed is the median of
+/// the densest stretch [`SETTLED_SPREAD`] wide of the rest ([`plateau`]), the lean the median
+/// of the rest where its middle 40 % lie within [`SETTLED_SPREAD`] ([`settled`]: a tilt's
+/// swings cluster at their turning points, which a densest stretch would read). Short, fast
+/// demonstrations do not settle (the tool's tilt is underdamped and swings over a whole L-shape
+/// arm at three times the nominal speed), nor do short straights.
+pub fn straight_steady_state(
+    features: &[[f32; FEATURES]],
+    away: Option<NodeReach>,
+) -> [Option<f32>; 2] {
     let (speeds, leans): (Vec<f32>, Vec<f32>) = features
         .iter()
         .zip(settled_straights(features))
-        .filter(|(_, keep)| *keep)
+        .filter(|(f, keep)| *keep && !away.is_some_and(|r| r.holds(f)))
         .map(|(f, _)| (f[SPEED], f[LEAN].clamp(-1.0, 1.0).asin()))
         .unzip();
     [
-        plateau(speeds, 1.0, NEUTRAL_BAND[0], 1),
-        settled(leans, 0.0, NEUTRAL_BAND[1]),
+        plateau(speeds, 1.0, SPEED_BAND),
+        settled(leans, 0.0, TILT_BAND),
     ]
 }
 
-/// Fewest steps (of [`SAMPLE_SPACING`]) a node's plateau must hold for
-/// [`proximity_steady_state`]: 32 mm of path (3, 5, 8, 10, 15 and 20 tried on the window
-/// validation split: 8 to 15 the closest).
-pub const PROXIMITY_PLATEAU_STEPS: usize = 8;
-
-/// The speed (over the nominal speed) at which a demonstration settles near the nodes of one
-/// type (`node` 0: edges, 1: crossings; another gives none), closer than `threshold` metres (the proximity rule's
-/// reach), on straight steps (corner flag 0): where a proximity rule wins on the force there,
-/// its factor. Leaves out the steps at the straights' own speed (`straight`, the class's
-/// reading, or the nominal where there is none: the proximity rule is out-voted there, or the
-/// tool is in transit, where no proximity rule acts), within [`NEUTRAL_BAND`]; then the median
-/// of the densest stretch [`SETTLED_SPREAD`] wide of the rest, given where it holds 40 % of
-/// them and at least [`PROXIMITY_PLATEAU_STEPS`]. A short reach gives none: the tool is still
-/// settling into the node's speed when it leaves.
+/// The speed (over the nominal speed) at which a demonstration settles within `reach` on
+/// straight steps (corner flag 0): where a proximity rule wins on the force there, its factor.
+/// Leaves out the steps at the straights' own speed (`straight`, their reading where a
+/// straight rule acts; `None` where none does) and at the nominal (in transit, where no
+/// proximity rule acts), each within [`SPEED_BAND`]: the proximity rule is out-voted there.
+/// Then the median of the densest stretch [`SETTLED_SPREAD`] wide of the rest ([`plateau`]). A
+/// short reach gives none: the tool is still settling into the node's speed when it leaves.
 pub fn proximity_steady_state(
     features: &[[f32; FEATURES]],
-    node: usize,
-    threshold: f32,
+    reach: NodeReach,
     straight: Option<f32>,
 ) -> Option<f32> {
-    let column = *[EDGE_NEAR, EDGE_NEAR + 1].get(node)?;
-    let within = threshold / NEAR_RANGE;
     let near: Vec<f32> = features
         .iter()
-        .filter(|f| f[CORNER_FLAG] == 0.0 && f[column] < within)
+        .filter(|f| f[CORNER_FLAG] == 0.0 && reach.holds(f))
         .map(|f| f[SPEED])
-        .filter(|v| (v - 1.0).abs() > NEUTRAL_BAND[0])
+        .filter(|v| (v - 1.0).abs() > SPEED_BAND)
         .collect();
-    let class = straight.unwrap_or(1.0);
-    plateau(near, class, NEUTRAL_BAND[0], PROXIMITY_PLATEAU_STEPS)
+    plateau(near, straight.unwrap_or(1.0), SPEED_BAND)
 }
 
 /// The median of the densest stretch [`SETTLED_SPREAD`] wide of the `values` off `neutral` by
-/// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least `fewest`: the speed's plateau, even where a
-/// proximity rule holds another one over a third of the straights, or a fast run's ramps fill
-/// the middle percentiles.
-fn plateau(mut values: Vec<f32>, neutral: f32, band: f32, fewest: usize) -> Option<f32> {
+/// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least [`PLATEAU_STEPS`]: the
+/// speed's plateau, even where a fast run's ramps fill the middle percentiles.
+fn plateau(mut values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
     values.retain(|v| (v - neutral).abs() > band);
     values.sort_by(f32::total_cmp);
     let (mut densest, mut start) = (0..0, 0);
@@ -492,8 +517,8 @@ fn plateau(mut values: Vec<f32>, neutral: f32, band: f32, fewest: usize) -> Opti
         }
     }
     let stretch = &values[densest];
-    let enough =
-        stretch.len() >= fewest && stretch.len() as f32 >= PLATEAU_SHARE * values.len() as f32;
+    let enough = stretch.len() >= PLATEAU_STEPS
+        && stretch.len() as f32 >= PLATEAU_SHARE * values.len() as f32;
     enough
         .then(|| stretch.get(stretch.len() / 2).copied())
         .flatten()

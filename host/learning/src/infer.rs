@@ -19,7 +19,7 @@
 
 use crate::features::{
     features, pace_warning, prepare, proximity_steady_state, straight_pace, straight_steady_state,
-    travel, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
+    travel, NodeReach, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
 };
 use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
 use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
@@ -548,7 +548,13 @@ impl RuleModel {
         let (oc, op) = pick(&o);
         let neutral = [1.0, 0.0, 1.0, 0.0];
         let raw: [f32; 4] = std::array::from_fn(|k| values.get(k).copied().unwrap_or(neutral[k]));
-        let steady = straight_steady_state(features);
+        let proximity = p.as_deref().map(pick);
+        let threshold = raw[3].clamp(0.0, MAX_THRESHOLD_M);
+        let reach = proximity.and_then(|(pc, _)| {
+            let target = PROXIMITY_CLASSES.get(pc).copied()?;
+            NodeReach::of(target, threshold)
+        });
+        let steady = straight_steady_state(features, reach);
         let rule = |kind: RuleKind, class: usize, k: usize| {
             let target = target_of(class);
             let (lo, hi) = kind.range();
@@ -559,27 +565,26 @@ impl RuleModel {
             };
             Rule::new(kind, target, value)
         };
+        let velocity = rule(RuleKind::VelocityScale, vc, 0);
         let mut inference = Inference {
-            rules: vec![
-                rule(RuleKind::VelocityScale, vc, 0),
-                rule(RuleKind::OrientationOffset, oc, 1),
-            ],
+            rules: vec![velocity, rule(RuleKind::OrientationOffset, oc, 1)],
             confidence: vec![vp, op],
             class_index: vec![vc, oc],
             raw_values: raw,
             warnings: Vec::new(),
         };
-        if let Some(p) = p {
-            let (pc, pp) = pick(&p);
-            // The straights' own speed: their reading where a straight rule acts, the nominal
-            // where none does; unknown where a straight rule's straights did not settle, and
-            // then the proximity factor is the network's.
-            let straights = match (target_of(vc), steady[0]) {
-                (Target::Straight, read) => read.map(Some),
+        if let Some((pc, pp)) = proximity {
+            // The straights' own speed: their reading where a straight rule acts, none where
+            // no straight rule does; unknown where a straight rule's straights did not settle
+            // (its value is the network's), and then the factor is the network's too.
+            let straights = match (velocity.target, steady[0]) {
+                (Target::Straight, None) => None,
+                (Target::Straight, Some(_)) => Some(Some(velocity.value)),
                 _ => Some(None),
             };
-            let factor = straights
-                .and_then(|s| proximity_steady_state(features, pc, raw[3], s))
+            let factor = reach
+                .zip(straights)
+                .and_then(|(reach, s)| proximity_steady_state(features, reach, s))
                 .unwrap_or(raw[2]);
             inference.rules.push(proximity_rule(pc, factor, raw[3]));
             inference.confidence.push(pp);

@@ -4,7 +4,9 @@
 use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::dataset::demonstrate;
-use knack_learning::features::{features, proximity_steady_state, straight_steady_state};
+use knack_learning::features::{
+    features, proximity_steady_state, straight_steady_state, NodeReach,
+};
 use knack_learning::features::{Pace, FEATURES, LEAN, SPEED};
 use knack_live::host_path;
 
@@ -19,7 +21,10 @@ fn reading(family: Family, rules: &[Rule]) -> [Option<f32>; 2] {
     .unwrap()
     .samples;
     let far = knack_geometry::skeleton::Skeleton::default();
-    straight_steady_state(&features(&demo, Pace::of(&ControlParams::default()), &far))
+    straight_steady_state(
+        &features(&demo, Pace::of(&ControlParams::default()), &far),
+        None,
+    )
 }
 
 fn rule(kind: RuleKind, target: Target, value: f32) -> Rule {
@@ -124,13 +129,16 @@ fn rules_on_corners_give_no_straight_reading() {
 
 #[test]
 fn no_reading_without_settled_straights() {
-    assert_eq!(straight_steady_state(&[[0.1; FEATURES]; 3]), [None, None]);
+    assert_eq!(
+        straight_steady_state(&[[0.1; FEATURES]; 3], None),
+        [None, None]
+    );
     let mut swinging = [[0.0; FEATURES]; 8];
     for (i, f) in swinging.iter_mut().enumerate() {
         f[SPEED] = 1.0 + 0.1 * i as f32;
         f[LEAN] = 0.0;
     }
-    let [speed, tilt] = straight_steady_state(&swinging);
+    let [speed, tilt] = straight_steady_state(&swinging, None);
     assert_eq!(
         speed, None,
         "speeds 1.0 to 1.7 of nominal are no steady state"
@@ -140,9 +148,10 @@ fn no_reading_without_settled_straights() {
 
 /// Invariant: a proximity rule drawn as the reference draws it (crossing or edge, threshold 20
 /// to 80 mm, factor 0.5 to 0.9 or 1.1 to 1.5) on random windows, beside a straight velocity
-/// rule half the time, reads back from the speed near its nodes within 0.015 wherever a reading
+/// rule a half of the time, reads back from the speed near its nodes within 0.015 wherever a reading
 /// is given (a fifth of the network's factor MAE, 0.078: MODELS.md). Not every rule gives one:
-/// a short reach, a rule the straights out-vote, a window without crossings; 13 of these 30 do.
+/// a short reach, a rule the straights out-vote, an edge's reach around a frame corner (mostly
+/// corner and settling), a window without crossings; 9 of these 30 do.
 #[test]
 fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
     use rand::{Rng, SeedableRng};
@@ -157,10 +166,10 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             rng.random_range(1.1..1.5)
         };
         let threshold = rng.random_range(0.02..0.08);
-        let k = if rng.random_bool(0.5) {
-            rng.random_range(0.5..2.0)
-        } else {
-            1.0
+        let k = match rng.random_range(0..4) {
+            0 => rng.random_range(0.5..0.9),
+            1 => rng.random_range(1.1..2.0),
+            _ => 1.0,
         };
         let rules = [
             rule(RuleKind::VelocityScale, Target::Straight, k),
@@ -172,8 +181,14 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             .unwrap()
             .samples;
         let f = features(&demo, Pace::of(&robot), &part.skeleton);
-        let index = usize::from(node == Target::Crossing);
-        let read = proximity_steady_state(&f, index, threshold, (k != 1.0).then_some(k));
+        // As `knack infer` reads it: the straights' speed from their own reading, away from
+        // the reach, where a straight rule acts.
+        let reach = NodeReach::of(node, threshold).unwrap();
+        let straights = match straight_steady_state(&f, Some(reach))[0] {
+            read if k != 1.0 => read.map(Some),
+            _ => Some(None),
+        };
+        let read = straights.and_then(|s| proximity_steady_state(&f, reach, s));
         eprintln!("{node:?} {factor} within {threshold} beside straight {k}: read {read:?}");
         if let Some(read) = read {
             assert!(
@@ -183,5 +198,5 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             given += 1;
         }
     }
-    assert!(given >= 13, "only {given} of 30 read");
+    assert!(given >= 8, "only {given} of 30 read");
 }
