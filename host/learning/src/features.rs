@@ -504,9 +504,8 @@ pub fn proximity_steady_state(
 /// The median of the densest stretch [`SETTLED_SPREAD`] wide of the `values` off `neutral` by
 /// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least [`PLATEAU_STEPS`]: the
 /// speed's plateau, even where a fast run's ramps fill the middle percentiles.
-fn plateau(mut values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
-    values.retain(|v| (v - neutral).abs() > band);
-    values.sort_by(f32::total_cmp);
+fn plateau(values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
+    let values = sorted_off(values, neutral, band);
     let (mut densest, mut start) = (0..0, 0);
     for end in 0..values.len() {
         while values[end] - values[start] > SETTLED_SPREAD {
@@ -524,13 +523,19 @@ fn plateau(mut values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
         .flatten()
 }
 
+/// `values` farther than `band` from `neutral`, in ascending order.
+fn sorted_off(mut values: Vec<f32>, neutral: f32, band: f32) -> Vec<f32> {
+    values.retain(|v| (v - neutral).abs() > band);
+    values.sort_by(f32::total_cmp);
+    values
+}
+
 /// The median of `values` off `neutral` by more than `band`, if the middle 40 % of
 /// them (30th to 70th percentile) lie within [`SETTLED_SPREAD`]: the median is then on the
 /// plateau, however long the ramps into it (a straight run at three times the nominal speed
 /// spends a quarter of its steps getting there).
-fn settled(mut values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
-    values.retain(|v| (v - neutral).abs() > band);
-    values.sort_by(f32::total_cmp);
+fn settled(values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
+    let values = sorted_off(values, neutral, band);
     let at = |tenths: usize| values.get(values.len() * tenths / 10).copied();
     let (low, median, high) = (at(3)?, at(5)?, at(7)?);
     (high - low <= SETTLED_SPREAD).then_some(median)

@@ -574,17 +574,14 @@ impl RuleModel {
             warnings: Vec::new(),
         };
         if let Some((pc, pp)) = proximity {
-            // The straights' own speed: their reading where a straight rule acts, none where
-            // no straight rule does; unknown where a straight rule's straights did not settle
-            // (its value is the network's), and then the factor is the network's too.
-            let straights = match (velocity.target, steady[0]) {
-                (Target::Straight, None) => None,
-                (Target::Straight, Some(_)) => Some(Some(velocity.value)),
-                _ => Some(None),
-            };
+            // The straights' own speed: their reading where a straight rule acts, the nominal
+            // where none does. Where a straight rule's straights did not settle their speed is
+            // unknown (its value is the network's), and the factor is the network's too.
+            let straight = (velocity.target == Target::Straight).then_some(velocity.value);
+            let known = straight.is_none() || steady[0].is_some();
             let factor = reach
-                .zip(straights)
-                .and_then(|(reach, s)| proximity_steady_state(features, reach, s))
+                .filter(|_| known)
+                .and_then(|reach| proximity_steady_state(features, reach, straight))
                 .unwrap_or(raw[2]);
             inference.rules.push(proximity_rule(pc, factor, raw[3]));
             inference.confidence.push(pp);
