@@ -501,6 +501,78 @@ pub fn proximity_steady_state(
     plateau(near, straight.unwrap_or(1.0), SPEED_BAND)
 }
 
+/// Steps (of [`SAMPLE_SPACING`]) either side of a speed crossing within which the speed must
+/// settle on each side for [`proximity_threshold`] to count it: 100 mm of path, ten times the
+/// default robot's settling distance.
+pub const CROSSING_STEPS: usize = 25;
+
+/// Steps in a row the speed must hold at a value (within [`SPEED_BAND`]) to count as settled
+/// there for [`proximity_threshold`]: a corner's ramp passes through in one or two.
+pub const CROSSING_HOLD: usize = 4;
+
+/// The threshold of a proximity rule whose factor `factor` the demonstration shows (its
+/// [`proximity_steady_state`]) where the straights run at `outside`, read from where the speed
+/// crosses halfway between the two on straight steps: the distance to the nearest node of
+/// `reach`'s type at a crossing into the factor (the tool entering the zone, a settling
+/// distance late) and at one out of it (leaving, as late), the mean of the two medians. The
+/// body's lag shifts the two by as much either way, so it cancels. Counts only a crossing
+/// with straight steps settled at the value before it and at the other after it within
+/// [`CROSSING_STEPS`] ([`CROSSING_HOLD`] in a row: so not a corner's ramp, nor noise about the midpoint away from a
+/// zone's edge); none without a crossing each way (a zone the tool enters or leaves only on
+/// corners), where the factor does not stand out from the straights.
+pub fn proximity_threshold(
+    features: &[[f32; FEATURES]],
+    reach: NodeReach,
+    factor: f32,
+    outside: f32,
+) -> Option<f32> {
+    if (factor - outside).abs() < 2.0 * SPEED_BAND {
+        return None;
+    }
+    let mid = 0.5 * (factor + outside);
+    let straight = |i: usize| features.get(i).is_some_and(|f| f[CORNER_FLAG] == 0.0);
+    // The speed holds at `value` for [`CROSSING_HOLD`] steps in a row within the steps `order`
+    // walks, all straight (a ramp passing through it does not).
+    let settles = |order: &mut dyn Iterator<Item = usize>, value: f32| {
+        let mut run = 0;
+        order
+            .take(CROSSING_STEPS)
+            .take_while(|&i| straight(i))
+            .any(|i| {
+                run = if (features[i][SPEED] - value).abs() < SPEED_BAND {
+                    run + 1
+                } else {
+                    0
+                };
+                run >= CROSSING_HOLD
+            })
+    };
+    let (mut entering, mut leaving) = (Vec::new(), Vec::new());
+    for (i, pair) in features.windows(2).enumerate() {
+        let [a, b] = [pair[0][SPEED] - mid, pair[1][SPEED] - mid];
+        let [near_a, near_b] = [pair[0][reach.column], pair[1][reach.column]];
+        if (a < 0.0) == (b < 0.0) || !straight(i) || !straight(i + 1) || near_a.max(near_b) >= 1.0 {
+            continue;
+        }
+        let into = (b > a) == (factor > outside);
+        let (before, after) = if into {
+            (outside, factor)
+        } else {
+            (factor, outside)
+        };
+        if !settles(&mut (0..=i).rev(), before) || !settles(&mut (i + 1..features.len()), after) {
+            continue;
+        }
+        let at = near_a + (near_b - near_a) * a / (a - b);
+        if into { &mut entering } else { &mut leaving }.push(at * NEAR_RANGE);
+    }
+    let median = |mut v: Vec<f32>| {
+        v.sort_by(f32::total_cmp);
+        v.get(v.len() / 2).copied()
+    };
+    Some(0.5 * (median(entering)? + median(leaving)?))
+}
+
 /// The median of the densest stretch [`SETTLED_SPREAD`] wide of the `values` off `neutral` by
 /// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least [`PLATEAU_STEPS`]: the
 /// speed's plateau, even where a fast run's ramps fill the middle percentiles.

@@ -18,8 +18,9 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, pace_warning, prepare, proximity_steady_state, straight_pace, straight_steady_state,
-    travel, NodeReach, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL, SAMPLE_SPACING,
+    features, pace_warning, prepare, proximity_steady_state, proximity_threshold, straight_pace,
+    straight_steady_state, travel, NodeReach, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL,
+    SAMPLE_SPACING,
 };
 use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
 use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
@@ -579,11 +580,18 @@ impl RuleModel {
             // unknown (its value is the network's), and the factor is the network's too.
             let straight = (velocity.target == Target::Straight).then_some(velocity.value);
             let known = straight.is_none() || steady[0].is_some();
-            let factor = reach
-                .filter(|_| known)
-                .and_then(|reach| proximity_steady_state(features, reach, straight))
-                .unwrap_or(raw[2]);
-            inference.rules.push(proximity_rule(pc, factor, raw[3]));
+            // Where the factor is read, so is the threshold, from where the speed changes.
+            let read = reach.filter(|_| known).and_then(|reach| {
+                let factor = proximity_steady_state(features, reach, straight)?;
+                let outside = straight.unwrap_or(1.0);
+                Some((
+                    factor,
+                    proximity_threshold(features, reach, factor, outside),
+                ))
+            });
+            let factor = read.map_or(raw[2], |r| r.0);
+            let threshold = read.and_then(|r| r.1).unwrap_or(raw[3]);
+            inference.rules.push(proximity_rule(pc, factor, threshold));
             inference.confidence.push(pp);
             inference.class_index.push(pc);
         }

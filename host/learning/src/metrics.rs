@@ -47,9 +47,18 @@ pub struct ValueError {
 pub struct Injected {
     pub velocity_scale: ValueError,
     pub orientation_offset: ValueError,
-    /// The proximity factor's, for a model with the proximity head.
+    /// The proximity factor's and threshold's, for a model with the proximity head.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub proximity_scale: Option<ValueError>,
+    pub proximity_scale: Option<InjectedProximity>,
+}
+
+/// The value MAE of the proximity rule as knack injects it, and its threshold's (metres).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct InjectedProximity {
+    pub mae: f64,
+    /// Absent in metrics written before the threshold was read from the demonstration.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threshold_mae: Option<f64>,
 }
 
 /// F1 and MAE of the proximity rule, and the MAE of its threshold, metres.
@@ -194,7 +203,10 @@ impl Metrics {
             orientation_offset: ValueError {
                 mae: injected.orientation_offset.mae,
             },
-            proximity_scale: injected.proximity_scale.map(|p| ValueError { mae: p.mae }),
+            proximity_scale: injected.proximity_scale.map(|p| InjectedProximity {
+                mae: p.mae,
+                threshold_mae: Some(p.threshold_mae),
+            }),
         });
         self
     }

@@ -5,7 +5,7 @@ use knack_core::{ControlParams, Rule, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::dataset::demonstrate;
 use knack_learning::features::{
-    features, proximity_steady_state, straight_steady_state, NodeReach,
+    features, proximity_steady_state, proximity_threshold, straight_steady_state, NodeReach,
 };
 use knack_learning::features::{Pace, FEATURES, LEAN, SPEED};
 use knack_live::host_path;
@@ -151,12 +151,15 @@ fn no_reading_without_settled_straights() {
 /// rule a half of the time, reads back from the speed near its nodes within 0.015 wherever a reading
 /// is given (a fifth of the network's factor MAE, 0.078: MODELS.md). Not every rule gives one:
 /// a short reach, a rule the straights out-vote, an edge's reach around a frame corner (mostly
-/// corner and settling), a window without crossings; 9 of these 30 do.
+/// corner and settling), a window without crossings; 9 of these 30 do. Where the factor is
+/// read, the threshold read from where the speed changes is within 2 mm of the rule's.
 #[test]
 fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
+    // A fifth of the network's threshold MAE (7.7 mm); these read within 1.2 mm.
+    const THRESHOLD_WITHIN: f32 = 0.002;
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
-    let mut given = 0;
+    let (mut given, mut thresholds) = (0, 0);
     for draw in 0..30u64 {
         let part = workpiece(Family::Window, 100 + draw);
         let node = [Target::Crossing, Target::Edge][draw as usize % 2];
@@ -189,7 +192,12 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             _ => Some(None),
         };
         let read = straights.and_then(|s| proximity_steady_state(&f, reach, s));
-        eprintln!("{node:?} {factor} within {threshold} beside straight {k}: read {read:?}");
+        let within = straights
+            .zip(read)
+            .and_then(|(s, r)| proximity_threshold(&f, reach, r, s.unwrap_or(1.0)));
+        eprintln!(
+            "{node:?} {factor} within {threshold} beside straight {k}: read {read:?} {within:?}"
+        );
         if let Some(read) = read {
             assert!(
                 (read - factor).abs() < 0.015,
@@ -197,6 +205,14 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             );
             given += 1;
         }
+        if let Some(within) = within {
+            assert!(
+                (within - threshold).abs() < THRESHOLD_WITHIN,
+                "{node:?}: threshold {threshold} read {within}"
+            );
+            thresholds += 1;
+        }
     }
     assert!(given >= 8, "only {given} of 30 read");
+    assert!(thresholds >= 8, "only {thresholds} of 30 thresholds read");
 }
