@@ -12,7 +12,7 @@
 //! fraction of nominal speed) and tilt RMSE (rad), and the share of trials within the targets
 //! (5 % of nominal, 0.02 rad); each trial outside them is described on standard error.
 
-use knack_core::{ControlParams, RuleSet};
+use knack_core::{ControlParams, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
 use knack_learning::dataset::{as_shown, demonstrate, draw_proximity, draw_rules};
 use knack_learning::transfer::{fidelity, profile, transfer};
@@ -95,7 +95,16 @@ fn main() -> anyhow::Result<()> {
                 let show = |rules: &[knack_core::Rule]| {
                     rules
                         .iter()
-                        .map(|r| format!("{:?} {:?} {:.3}", r.kind, r.target, r.value))
+                        .map(|r| match r.kind {
+                            RuleKind::ProximityScale if r.target != Target::None => {
+                                let mm = r.threshold * 1000.0;
+                                format!(
+                                    "{:?} {:?} {:.3} within {mm:.0} mm",
+                                    r.kind, r.target, r.value
+                                )
+                            }
+                            _ => format!("{:?} {:?} {:.3}", r.kind, r.target, r.value),
+                        })
                         .collect::<Vec<_>>()
                         .join(", ")
                 };

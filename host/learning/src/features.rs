@@ -418,6 +418,11 @@ pub const TILT_BAND: f32 = 0.025;
 /// Share of the off-nominal settled speeds the densest stretch must hold for a reading.
 const PLATEAU_SHARE: f32 = 0.4;
 
+/// The same share for the speed near a proximity rule's nodes: a zone is short, and the ramps
+/// into it and out of a corner there (an edge node is a frame's corner) fill most of it.
+/// Chosen on the window validation split (0.1 to 0.4 tried: MODELS.md).
+const PROXIMITY_SHARE: f32 = 0.2;
+
 /// Fewest steps (of [`SAMPLE_SPACING`]) a speed plateau must hold for a reading: 32 mm of
 /// path (MODELS.md, "Injected values", says how it was chosen).
 pub const PLATEAU_STEPS: usize = 8;
@@ -485,8 +490,9 @@ pub fn straight_steady_state(
 /// Leaves out the steps at the straights' own speed (`straight`, their reading where a
 /// straight rule acts; `None` where none does) and at the nominal (in transit, where no
 /// proximity rule acts), each within [`SPEED_BAND`]: the proximity rule is out-voted there.
-/// Then the median of the densest stretch [`SETTLED_SPREAD`] wide of the rest ([`plateau`]). A
-/// short reach gives none: the tool is still settling into the node's speed when it leaves.
+/// Then the median of the densest stretch [`SETTLED_SPREAD`] wide of the rest, where it holds
+/// [`PROXIMITY_SHARE`] of them and at least [`PLATEAU_STEPS`] ([`plateau_of`]). A short reach
+/// gives none: the tool is still settling into the node's speed when it leaves.
 pub fn proximity_steady_state(
     features: &[[f32; FEATURES]],
     reach: NodeReach,
@@ -498,7 +504,7 @@ pub fn proximity_steady_state(
         .map(|f| f[SPEED])
         .filter(|v| (v - 1.0).abs() > SPEED_BAND)
         .collect();
-    plateau(near, straight.unwrap_or(1.0), SPEED_BAND)
+    plateau_of(near, straight.unwrap_or(1.0), SPEED_BAND, PROXIMITY_SHARE)
 }
 
 /// Steps (of [`SAMPLE_SPACING`]) either side of a speed crossing within which the speed must
@@ -577,6 +583,11 @@ pub fn proximity_threshold(
 /// more than `band`, if it holds [`PLATEAU_SHARE`] of them and at least [`PLATEAU_STEPS`]: the
 /// speed's plateau, even where a fast run's ramps fill the middle percentiles.
 fn plateau(values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
+    plateau_of(values, neutral, band, PLATEAU_SHARE)
+}
+
+/// [`plateau`] with the share `share` instead of [`PLATEAU_SHARE`].
+fn plateau_of(values: Vec<f32>, neutral: f32, band: f32, share: f32) -> Option<f32> {
     let values = sorted_off(values, neutral, band);
     let (mut densest, mut start) = (0..0, 0);
     for end in 0..values.len() {
@@ -588,8 +599,8 @@ fn plateau(values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
         }
     }
     let stretch = &values[densest];
-    let enough = stretch.len() >= PLATEAU_STEPS
-        && stretch.len() as f32 >= PLATEAU_SHARE * values.len() as f32;
+    let enough =
+        stretch.len() >= PLATEAU_STEPS && stretch.len() as f32 >= share * values.len() as f32;
     enough
         .then(|| stretch.get(stretch.len() / 2).copied())
         .flatten()

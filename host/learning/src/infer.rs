@@ -581,8 +581,11 @@ impl RuleModel {
             let straight = (velocity.target == Target::Straight).then_some(velocity.value);
             let known = straight.is_none() || steady[0].is_some();
             // Where the factor is read, so is the threshold, from where the speed changes.
+            // A reading on the other side of the nominal from the network's factor is a
+            // corner's ramp read as a plateau (a slow corner in a fast zone), not the factor.
             let read = reach.filter(|_| known).and_then(|reach| {
-                let factor = proximity_steady_state(features, reach, straight)?;
+                let factor = proximity_steady_state(features, reach, straight)
+                    .filter(|read| (read - 1.0) * (raw[2] - 1.0) > 0.0)?;
                 let outside = straight.unwrap_or(1.0);
                 Some((
                     factor,

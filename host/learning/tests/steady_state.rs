@@ -148,15 +148,20 @@ fn no_reading_without_settled_straights() {
 
 /// Invariant: a proximity rule drawn as the reference draws it (crossing or edge, threshold 20
 /// to 80 mm, factor 0.5 to 0.9 or 1.1 to 1.5) on random windows, beside a straight velocity
-/// rule a half of the time, reads back from the speed near its nodes within 0.015 wherever a reading
-/// is given (a fifth of the network's factor MAE, 0.078: MODELS.md). Not every rule gives one:
-/// a short reach, a rule the straights out-vote, an edge's reach around a frame corner (mostly
-/// corner and settling), a window without crossings; 9 of these 30 do. Where the factor is
-/// read, the threshold read from where the speed changes is within 2 mm of the rule's.
+/// rule a half of the time, reads back from the speed near its nodes wherever a reading is
+/// given: within 0.015 for a crossing, 0.03 for an edge (a fifth and two fifths of the
+/// network's factor MAE, 0.078: MODELS.md). Not every rule gives one: a short reach, a rule the
+/// straights out-vote, an edge's reach around a frame corner (mostly corner and settling), a
+/// window without crossings; 14 of these 30 do (9 crossings, 5 edges). Where a threshold
+/// is read from where the speed changes (10 of the 14: an edge's zone is mostly entered or left
+/// on corners), it is within 2 mm of the rule's.
 #[test]
 fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
     // A fifth of the network's threshold MAE (7.7 mm); these read within 1.2 mm.
     const THRESHOLD_WITHIN: f32 = 0.002;
+    // Crossing, edge: an edge's zone is around a frame's corner, where a fast factor's speed
+    // still climbs out of the corner's slow-down (these read up to 0.024 low).
+    let factor_within = [0.015, 0.03];
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(19);
     let (mut given, mut thresholds) = (0, 0);
@@ -200,7 +205,7 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
         );
         if let Some(read) = read {
             assert!(
-                (read - factor).abs() < 0.015,
+                (read - factor).abs() < factor_within[draw as usize % 2],
                 "{node:?}: {factor} read {read}"
             );
             given += 1;
@@ -213,6 +218,6 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
             thresholds += 1;
         }
     }
-    assert!(given >= 8, "only {given} of 30 read");
+    assert!(given >= 12, "only {given} of 30 read");
     assert!(thresholds >= 8, "only {thresholds} of 30 thresholds read");
 }
