@@ -53,17 +53,6 @@ pub fn evaluate(
         let rule = |k: usize| inferred.rules.get(k).map_or(0.0, |r| r.value);
         let threshold = inferred.rules.get(2).map_or(0.0, |r| r.threshold);
         injected.push([rule(0), rule(1), rule(2), threshold]);
-        if std::env::var("KNACK_DBG").is_ok() {
-            eprintln!(
-                "DBG {:?} {:?} inj {} {} net {} {}",
-                data.classes[i],
-                data.values[i],
-                rule(2),
-                threshold,
-                inferred.raw_values[2],
-                inferred.raw_values[3]
-            );
-        }
         confidence.push([0, 1, 2].map(|k| inferred.confidence.get(k).copied().unwrap_or(1.0)));
         progress(1);
     }
