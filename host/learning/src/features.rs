@@ -522,10 +522,12 @@ pub const CROSSING_HOLD: usize = 4;
 /// `reach`'s type at a crossing into the factor (the tool entering the zone, a settling
 /// distance late) and at one out of it (leaving, as late), the mean of the two medians. The
 /// body's lag shifts the two by as much either way, so it cancels. Counts only a crossing
-/// with straight steps settled at the value before it and at the other after it within
-/// [`CROSSING_STEPS`] ([`CROSSING_HOLD`] in a row: so not a corner's ramp, nor noise about the midpoint away from a
-/// zone's edge); none without a crossing each way (a zone the tool enters or leaves only on
-/// corners), where the factor does not stand out from the straights.
+/// between straight steps, with the speed settled at the value before it and at the other
+/// after it within [`CROSSING_STEPS`], [`CROSSING_HOLD`] steps in a row (so not a corner's
+/// ramp, nor noise about the midpoint away from a zone's edge), on straight steps outside the
+/// zone; inside, the factor may hold on into a corner (an edge node is a frame's corner). None
+/// without a crossing each way (a zone the tool enters or leaves only on corners), nor where
+/// the factor does not stand out from the straights.
 pub fn proximity_threshold(
     features: &[[f32; FEATURES]],
     reach: NodeReach,
@@ -538,12 +540,14 @@ pub fn proximity_threshold(
     let mid = 0.5 * (factor + outside);
     let straight = |i: usize| features.get(i).is_some_and(|f| f[CORNER_FLAG] == 0.0);
     // The speed holds at `value` for [`CROSSING_HOLD`] steps in a row within the steps `order`
-    // walks, all straight (a ramp passing through it does not).
+    // walks (a ramp passing through it does not), all straight outside the zone; inside, the
+    // factor may hold on into a corner (an edge node is a frame's corner).
     let settles = |order: &mut dyn Iterator<Item = usize>, value: f32| {
         let mut run = 0;
+        let inside = value == factor;
         order
             .take(CROSSING_STEPS)
-            .take_while(|&i| straight(i))
+            .take_while(|&i| inside || straight(i))
             .any(|i| {
                 run = if (features[i][SPEED] - value).abs() < SPEED_BAND {
                     run + 1

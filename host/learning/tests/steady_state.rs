@@ -153,8 +153,8 @@ fn no_reading_without_settled_straights() {
 /// network's factor MAE, 0.078: MODELS.md). Not every rule gives one: a short reach, a rule the
 /// straights out-vote, an edge's reach around a frame corner (mostly corner and settling), a
 /// window without crossings; 14 of these 30 do (9 crossings, 5 edges). Where a threshold
-/// is read from where the speed changes (10 of the 14: an edge's zone is mostly entered or left
-/// on corners), it is within 2 mm of the rule's.
+/// is read from where the speed changes (12 of the 14: two edges' zones are entered or left on
+/// corners only), it is within 2 mm of the rule's.
 #[test]
 fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
     // A fifth of the network's threshold MAE (7.7 mm); these read within 1.2 mm.
@@ -219,5 +219,5 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
         }
     }
     assert!(given >= 12, "only {given} of 30 read");
-    assert!(thresholds >= 8, "only {thresholds} of 30 thresholds read");
+    assert!(thresholds >= 11, "only {thresholds} of 30 thresholds read");
 }
