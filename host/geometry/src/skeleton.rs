@@ -8,8 +8,11 @@
 //! - [`Skeleton::of_bars`]: a generator's plan, the centre lines of its bars, each ending half
 //!   a bar width short of the bar's end (where a rectangle's medial axis forks to its corners);
 //! - [`Skeleton::of_mesh`]: the mesh alone, as the reference derives it from a cross-section:
-//!   the section at middle depth, rasterised, thinned to one-cell lines (Zhang–Suen), whose
-//!   ends, junctions and bends are the nodes; spurs shorter than the bar's width are pruned.
+//!   the section at middle depth, rasterised, thinned to one-cell lines (Zhang–Suen, then
+//!   the staircase cells of oblique lines taken out), whose ends, junctions and bends are the
+//!   nodes; spurs shorter than the bar's width are pruned, a bend's turn is measured between
+//!   lines fitted a bar's width away, and an oblique crossing thinned into two nearby forks is
+//!   one node.
 
 use crate::workpiece::plan::Rect;
 use knack_formats::Mesh;
@@ -180,6 +183,12 @@ impl Skeleton {
     /// The skeleton of bars `rects` (axis-aligned, each longer than wide).
     pub fn of_bars(rects: &[Rect]) -> Self {
         let lines: Vec<Segment> = rects.iter().map(centre_line).collect();
+        Self::of_lines(&lines)
+    }
+
+    /// The skeleton of bars whose centre lines are `lines` (plan segments, metres): their ends
+    /// and the points where they cross or meet are the nodes.
+    pub fn of_lines(lines: &[[[f64; 2]; 2]]) -> Self {
         let mut points: Vec<[f64; 2]> = lines.iter().flatten().copied().collect();
         for (k, a) in lines.iter().enumerate() {
             points.extend(lines[k + 1..].iter().filter_map(|b| crossing(a, b)));
@@ -191,7 +200,7 @@ impl Skeleton {
             }
         }
         let mut edges = Vec::new();
-        for line in &lines {
+        for line in lines {
             let mut on: Vec<(f64, usize)> = nodes
                 .iter()
                 .enumerate()
@@ -310,7 +319,7 @@ impl Skeleton {
     }
 }
 
-fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
+pub(crate) fn distance(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
@@ -337,7 +346,7 @@ fn centre_line(r: &Rect) -> Segment {
 }
 
 /// Where two segments cross, if they do (not parallel).
-fn crossing(a: &Segment, b: &Segment) -> Option<[f64; 2]> {
+pub(crate) fn crossing(a: &Segment, b: &Segment) -> Option<[f64; 2]> {
     let r = [a[1][0] - a[0][0], a[1][1] - a[0][1]];
     let s = [b[1][0] - b[0][0], b[1][1] - b[0][1]];
     let denom = r[0] * s[1] - r[1] * s[0];
@@ -565,7 +574,39 @@ impl Raster {
                 }
             }
             if !changed {
+                r.drop_staircases();
                 return r;
+            }
+        }
+    }
+
+    /// Takes out the cells an oblique thinned line keeps where it steps as a staircase: a cell
+    /// with two or more neighbours whose removal changes no connection (its Yokoi
+    /// 8-connectivity number is 1), one at a time in raster order until none is left. A line's
+    /// cells then have two neighbours wherever it runs, so only its ends, junctions and bends
+    /// become nodes (a right-angled bar's straight line has none to take out).
+    fn drop_staircases(&mut self) {
+        loop {
+            let mut changed = false;
+            for j in 1..self.ny - 1 {
+                for i in 1..self.nx - 1 {
+                    if !self.solid[j * self.nx + i] {
+                        continue;
+                    }
+                    let p = self.ring(i, j);
+                    let open = p.map(|x| u8::from(!x));
+                    let connectivity: u8 = (0..8)
+                        .step_by(2)
+                        .map(|k| open[k] - open[k] * open[(k + 1) % 8] * open[(k + 2) % 8])
+                        .sum();
+                    if p.iter().filter(|&&x| x).count() >= 2 && connectivity == 1 {
+                        self.solid[j * self.nx + i] = false;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                return;
             }
         }
     }
@@ -620,8 +661,23 @@ impl Raster {
         }
         let mut chains: Vec<(usize, usize, Vec<[f64; 2]>)> = Vec::new();
         let mut seen = vec![false; self.solid.len()];
-        for (id, members) in centres.iter().enumerate() {
-            for &m in members {
+        let mut id = 0;
+        loop {
+            if id == centres.len() {
+                // A closed line with no junction (a ring of bars alone): a node at its first
+                // cell in raster order, its lowest, a corner of a convex ring.
+                match cells
+                    .iter()
+                    .find(|&&k| !seen[k] && cluster[k] == usize::MAX)
+                {
+                    Some(&k) => {
+                        cluster[k] = id;
+                        centres.push(vec![k]);
+                    }
+                    None => break,
+                }
+            }
+            for m in centres[id].clone() {
                 for start in self.neighbours(m) {
                     if cluster[start] != usize::MAX || seen[start] {
                         continue;
@@ -650,6 +706,7 @@ impl Raster {
                     }
                 }
             }
+            id += 1;
         }
         let centre = |members: &[usize]| {
             let n = members.len() as f64;
@@ -663,6 +720,7 @@ impl Raster {
         let half_width = |p: [f64; 2]| full.half_width(p);
         prune_spurs(&mut chains, &points, half_width);
         split_bends(&mut chains, &mut points, 3.0 * self.cell, half_width);
+        join_split_crossings(&mut chains, &mut points, half_width);
         place_on_centre_lines(&mut points, &chains, half_width);
         let mut used: Vec<usize> = chains.iter().flat_map(|c| [c.0, c.1]).collect();
         used.sort_unstable();
@@ -741,9 +799,12 @@ fn prune_spurs(chains: &mut Vec<Chain>, points: &[[f64; 2]], half_width: impl Fn
     }
 }
 
-/// Splits each chain at its bends (turns over 45° after Douglas–Peucker at `tolerance`),
-/// adding a node at each. A turn within a bar's half width of a chain's end is where thinning
-/// bends the line into a junction, not a bend of the part.
+/// Splits each chain at its bends, adding a node at each: the vertices Douglas–Peucker keeps
+/// at `tolerance` where the chain turns by over 45° between a bar's width before and a bar's
+/// width after them. A thinned line rounds an oblique bend off over a bar's width, which
+/// Douglas–Peucker keeps as two or three vertices of smaller turns; measured so, they are one
+/// bend, kept at the vertex of the sharpest turn. A turn within a bar's half width of a
+/// chain's end is where thinning bends the line into a junction, not a bend of the part.
 fn split_bends(
     chains: &mut Vec<Chain>,
     points: &mut Vec<[f64; 2]>,
@@ -753,24 +814,128 @@ fn split_bends(
     let mut out = Vec::with_capacity(chains.len());
     for (a, b, line) in chains.drain(..) {
         let keep = simplify(&line, tolerance);
-        let mut from = a;
-        let mut last = 0;
-        for w in keep.windows(3) {
-            let q = line[w[1]];
-            let cos = turn_cos(line[w[0]], q, line[w[2]]);
-            let (first, end) = (line[0], line[line.len() - 1]);
+        let (first, end) = (line[0], line[line.len() - 1]);
+        let mut bends: Vec<(usize, f64)> = Vec::new();
+        for &k in keep.iter().skip(1).take(keep.len().saturating_sub(2)) {
+            let q = line[k];
+            let hw = half_width(q);
+            let reach = 2.0 * hw;
+            let cos = match [direction(&line[..k], q, hw), direction(&line[k..], q, hw)] {
+                [Some(u), Some(v)] => -(u[0] * v[0] + u[1] * v[1]),
+                _ => 1.0,
+            };
             let inside =
                 distance(q, first) > half_width(first) && distance(q, end) > half_width(end);
-            if cos < std::f64::consts::FRAC_1_SQRT_2 && inside {
-                points.push(q);
-                let node = points.len() - 1;
-                out.push((from, node, line[last..=w[1]].to_vec()));
-                (from, last) = (node, w[1]);
+            if cos >= std::f64::consts::FRAC_1_SQRT_2 || !inside {
+                continue;
             }
+            match bends.last_mut() {
+                Some(last) if distance(line[last.0], q) < reach => {
+                    if cos < last.1 {
+                        *last = (k, cos);
+                    }
+                }
+                _ => bends.push((k, cos)),
+            }
+        }
+        let (mut from, mut last) = (a, 0);
+        for (k, _) in bends {
+            points.push(line[k]);
+            let node = points.len() - 1;
+            out.push((from, node, line[last..=k].to_vec()));
+            (from, last) = (node, k);
         }
         out.push((from, b, line[last..].to_vec()));
     }
     *chains = out;
+}
+
+/// Makes one node of two junctions joined by a chain shorter than half the bar's width (twice
+/// the half width at the chain's middle), or shorter than the width and not along a bar that
+/// goes on through either (a window's T-junction and the next crossing are a width or more
+/// apart, along a bar):
+/// thinning draws an oblique crossing of two bars as two forks a short way apart.
+fn join_split_crossings(
+    chains: &mut Vec<Chain>,
+    points: &mut [[f64; 2]],
+    half_width: impl Fn([f64; 2]) -> f64,
+) {
+    let half_width = &half_width;
+    let degree = |k: usize, chains: &[Chain]| {
+        chains
+            .iter()
+            .map(|c| usize::from(c.0 == k) + usize::from(c.1 == k))
+            .sum::<usize>()
+    };
+    // Whether a chain other than `chains[i]` leaves node `k` along `d` (within 15°): a bar
+    // going on straight through, as a window's does from a T-junction to the next crossing.
+    let goes_on = |chains: &[Chain], points: &[[f64; 2]], i: usize, k: usize, d: [f64; 2]| {
+        let p = points[k];
+        chains.iter().enumerate().any(|(j, c)| {
+            let far = match (j != i, c.0 == k, c.1 == k) {
+                (true, true, _) => c.2.iter().find(|&&q| distance(q, p) > 2.0 * half_width(p)),
+                (true, _, true) => {
+                    c.2.iter()
+                        .rev()
+                        .find(|&&q| distance(q, p) > 2.0 * half_width(p))
+                }
+                _ => None,
+            };
+            far.is_some_and(|q| {
+                let e = [q[0] - p[0], q[1] - p[1]];
+                (d[0] * e[0] + d[1] * e[1])
+                    > 15f64.to_radians().cos() * d[0].hypot(d[1]) * e[0].hypot(e[1])
+            })
+        })
+    };
+    while let Some(i) = chains.iter().enumerate().position(|(i, c)| {
+        let (a, b) = (points[c.0], points[c.1]);
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let (long, width) = (length(&c.2), 2.0 * half_width(c.2[c.2.len() / 2]));
+        let through =
+            goes_on(chains, points, i, c.1, d) || goes_on(chains, points, i, c.0, [-d[0], -d[1]]);
+        c.0 != c.1
+            && degree(c.0, chains) >= 3
+            && degree(c.1, chains) >= 3
+            && (long < 0.5 * width || (long < width && !through))
+    }) {
+        let (keep, gone, _) = chains.remove(i);
+        points[keep] = [
+            0.5 * (points[keep][0] + points[gone][0]),
+            0.5 * (points[keep][1] + points[gone][1]),
+        ];
+        for c in chains.iter_mut() {
+            if c.0 == gone {
+                c.0 = keep;
+            }
+            if c.1 == gone {
+                c.1 = keep;
+            }
+        }
+    }
+}
+
+/// The direction of the line `cells` (a chain's cells, in order) runs away from `q` over
+/// the stretch from 1 to 5 half widths `hw` from it (as [`place_on_centre_lines`] fits
+/// them: the thinned line rounds a bend off nearer), pointing away from `q`; none over fewer
+/// than four cells.
+fn direction(cells: &[[f64; 2]], q: [f64; 2], hw: f64) -> Option<[f64; 2]> {
+    let near: Vec<[f64; 2]> = cells
+        .iter()
+        .copied()
+        .filter(|&p| (hw..=5.0 * hw).contains(&distance(p, q)))
+        .collect();
+    if near.len() < 4 {
+        return None;
+    }
+    let (c, d) = fitted_line(&near);
+    let away = [c[0] - q[0], c[1] - q[1]];
+    let sign = if away[0] * d[0] + away[1] * d[1] < 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
+    Some([sign * d[0], sign * d[1]])
 }
 
 /// Moves each node where two or more bars meet to where their centre lines cross: the least

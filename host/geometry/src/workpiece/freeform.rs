@@ -13,7 +13,10 @@
 //!   `polyline`, `arc` and `raster` kinds are these. `cylinder`: a closed cylinder of radius
 //!   80–500 mm (larger when the pattern needs it) along x, with one polyline or raster pattern
 //!   over its top. `sheet`: a plate 10 mm thick bent by 30–120° at an inner radius of
-//!   30–400 mm, convex side up, with one polyline or raster pattern across the bend.
+//!   30–400 mm, convex side up, with one polyline or raster pattern across the bend. `frame`:
+//!   a convex ring of four or five bars meeting at 75–125°, with up to two bars across it at
+//!   oblique angles (junctions and crossings no window has); one stroke round the ring and one
+//!   along each bar across, over the bars' centre lines. The only kind with a skeleton.
 //!
 //! The tool stands off the surface by [`STANDOFF`] along its normal, its +Z pointing at the
 //! surface, its +X along the surface image of the stroke's first direction. Waypoints are at
@@ -22,6 +25,7 @@
 //! own direction turns by less than 30° over 28 mm, whatever the tool's orientation does.
 
 use super::{Stroke, MARGIN, SPACING, STANDOFF};
+use crate::skeleton::{crossing, distance, Skeleton};
 use knack_core::{Quat, Vec3};
 use knack_formats::Mesh;
 use nalgebra::{Matrix3, Rotation3};
@@ -30,16 +34,19 @@ use rand_chacha::ChaCha8Rng;
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// The shape kinds a freeform draw reports, in the order of the docs.
-pub const KINDS: [&str; 5] = ["polyline", "arc", "raster", "cylinder", "sheet"];
+pub const KINDS: [&str; 6] = ["polyline", "arc", "raster", "cylinder", "sheet", "frame"];
 
 type Plan = Vec<[f64; 2]>;
 
-/// A freeform draw: its mesh and its strokes.
-pub(super) fn freeform(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>) {
-    match rng.random_range(0..5u32) {
-        0..=2 => plate(rng),
-        3 => cylinder(rng),
-        _ => sheet(rng),
+/// A freeform draw: its mesh, its strokes and its skeleton (a frame's bars; none for the
+/// other kinds, whose parts have no bars).
+pub(super) fn freeform(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>, Skeleton) {
+    let none = |(mesh, strokes)| (mesh, strokes, Skeleton::default());
+    match rng.random_range(0..6u32) {
+        0..=2 => none(plate(rng)),
+        3 => none(cylinder(rng)),
+        4 => none(sheet(rng)),
+        _ => frame(rng),
     }
 }
 
@@ -101,6 +108,307 @@ fn sheet(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>) {
     let section = surface.section(from, to, 0.01);
     let mesh = prism(&section, -MARGIN, hi[0] - lo[0] + MARGIN, Cap::Strip);
     (mesh, vec![surface.stroke("sheet", &placed)])
+}
+
+/// A `frame`: a convex ring of four or five bars 30–80 mm wide with sides of 0.15–1.2 m,
+/// its inside angles 75–125° (so each bend turns the path by 55–105° and the skeleton traced
+/// from the mesh keeps it as a node), and up to two bars across it from side to side at 50–130°
+/// to the sides, crossing each other at 45° or more where they cross: oblique junctions, which
+/// a window's right angles never show. A box 20–80 mm thick; one stroke round the ring along
+/// the bars' centre lines, one along each bar across. Its skeleton is the centre lines'.
+fn frame(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>, Skeleton) {
+    let width = rng.random_range(0.03..0.08);
+    let top = rng.random_range(0.02..0.08);
+    let ring = ring(rng);
+    let mut bars = bars_across(rng, &ring, width);
+    let inner = offset(&ring, -0.5 * width);
+    // Each bar across opens one more hole, and a crossing one more: a bar cutting off a corner
+    // too small to leave a hole is dropped (the part would be solid there).
+    let mut openings = holes(&inner, &bars, width);
+    while openings.len() != 1 + bars.len() + crossings(&bars) {
+        bars.pop();
+        openings = holes(&inner, &bars, width);
+    }
+    let n = ring.len();
+    let mut lines: Vec<Segment> = (0..n).map(|i| [ring[i], ring[(i + 1) % n]]).collect();
+    lines.extend(bars.iter().copied());
+    let surface = Surface::Plate { top };
+    // Round the ring from its first corner, ending half a bar short of it.
+    let last = ring[n - 1];
+    let back = distance(ring[0], last);
+    let mut round: Plan = ring.clone();
+    round.push(lerp(ring[0], last, 0.5 * width / back));
+    let mut strokes = vec![surface.stroke("frame", &round)];
+    strokes.extend(bars.iter().map(|b| surface.stroke("frame", &b.to_vec())));
+    let outer = offset(&ring, 0.5 * width);
+    (
+        slab(&outer, &openings, top),
+        strokes,
+        Skeleton::of_lines(&lines),
+    )
+}
+
+/// How many pairs of `bars` cross.
+fn crossings(bars: &[Segment]) -> usize {
+    (0..bars.len())
+        .map(|i| {
+            bars[i + 1..]
+                .iter()
+                .filter(|b| crossing(&bars[i], b).is_some())
+                .count()
+        })
+        .sum()
+}
+
+type Segment = [[f64; 2]; 2];
+
+fn lerp(a: [f64; 2], b: [f64; 2], t: f64) -> [f64; 2] {
+    [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+}
+
+/// The corners of a convex ring, counter-clockwise: inside angles of 75–125° and sides of
+/// 0.15–1.2 m (all but the last two drawn, those two closing it), redrawn until they fit.
+fn ring(rng: &mut ChaCha8Rng) -> Plan {
+    loop {
+        let n = rng.random_range(4..=5usize);
+        let turns: Vec<f64> = (0..n).map(|_| rng.random_range(55f64..105.0)).collect();
+        let scale = 360.0 / turns.iter().sum::<f64>();
+        let turns: Vec<f64> = turns.iter().map(|t| (t * scale).to_radians()).collect();
+        if turns
+            .iter()
+            .any(|t| !(55f64..=105.0).contains(&t.to_degrees()))
+        {
+            continue;
+        }
+        let mut heading = rng.random_range(0.0..TAU);
+        let mut directions = Vec::with_capacity(n);
+        for t in &turns {
+            directions.push([heading.cos(), heading.sin()]);
+            heading += t;
+        }
+        let mut sides: Vec<f64> = (0..n - 2).map(|_| rng.random_range(0.25..0.9)).collect();
+        // The last two sides close the ring: a + s·d[n-2] + t·d[n-1] = 0.
+        let open = (0..n - 2).fold([0.0, 0.0], |p, i| {
+            [
+                p[0] + sides[i] * directions[i][0],
+                p[1] + sides[i] * directions[i][1],
+            ]
+        });
+        let [d, e] = [directions[n - 2], directions[n - 1]];
+        let det = d[0] * e[1] - d[1] * e[0];
+        let s = (-open[0] * e[1] + open[1] * e[0]) / det;
+        let t = (-d[0] * open[1] + d[1] * open[0]) / det;
+        if !(0.15..=1.2).contains(&s) || !(0.15..=1.2).contains(&t) {
+            continue;
+        }
+        sides.extend([s, t]);
+        let mut p = [0.0, 0.0];
+        let mut corners = Vec::with_capacity(n);
+        for (side, dir) in sides.iter().zip(&directions) {
+            corners.push(p);
+            p = [p[0] + side * dir[0], p[1] + side * dir[1]];
+        }
+        return corners;
+    }
+}
+
+/// Up to two bars across `ring` (centre lines from side to side), each end at least two bar
+/// widths from a corner and 50–130° to its side; a second bar is dropped where it would meet
+/// the first within three bar widths of the ring or at under 45°, or end within three widths
+/// of the first's ends.
+fn bars_across(rng: &mut ChaCha8Rng, ring: &Plan, width: f64) -> Vec<Segment> {
+    let n = ring.len();
+    let mut bars: Vec<Segment> = Vec::new();
+    let count = rng.random_range(0..=2usize);
+    for _ in 0..count * 20 {
+        if bars.len() == count {
+            break;
+        }
+        let (i, j) = (rng.random_range(0..n), rng.random_range(0..n));
+        if i == j {
+            continue;
+        }
+        let on = |k: usize, t: f64| lerp(ring[k], ring[(k + 1) % n], t);
+        let bar = [
+            on(i, rng.random_range(0.2..0.8)),
+            on(j, rng.random_range(0.2..0.8)),
+        ];
+        let fits = [(i, bar[0]), (j, bar[1])].iter().all(|&(k, p)| {
+            let side = [ring[k], ring[(k + 1) % n]];
+            let ends = distance(p, side[0]).min(distance(p, side[1]));
+            ends >= 2.0 * width && (50.0..=130.0).contains(&angle(side, bar))
+        });
+        let apart = bars.iter().all(|other| {
+            let ends_apart = bar
+                .iter()
+                .all(|p| other.iter().all(|q| distance(*p, *q) >= 3.0 * width));
+            let meeting = crossing(&bar, other).is_none_or(|x| {
+                let inside = bar
+                    .iter()
+                    .chain(other)
+                    .all(|p| distance(x, *p) >= 3.0 * width);
+                inside && (45.0..=135.0).contains(&angle(*other, bar))
+            });
+            ends_apart && meeting
+        });
+        if fits && apart {
+            bars.push(bar);
+        }
+    }
+    bars
+}
+
+/// The angle between two segments' directions, degrees (0 to 180).
+fn angle(a: Segment, b: Segment) -> f64 {
+    let (u, v) = (
+        [a[1][0] - a[0][0], a[1][1] - a[0][1]],
+        [b[1][0] - b[0][0], b[1][1] - b[0][1]],
+    );
+    (u[0] * v[1] - u[1] * v[0])
+        .atan2(u[0] * v[0] + u[1] * v[1])
+        .abs()
+        .to_degrees()
+}
+
+/// A convex counter-clockwise polygon with every side moved `by` outwards (inwards where
+/// negative): the corners where the moved sides meet.
+fn offset(polygon: &Plan, by: f64) -> Plan {
+    let n = polygon.len();
+    let moved = |i: usize| {
+        let [a, b] = [polygon[i], polygon[(i + 1) % n]];
+        let length = distance(a, b);
+        // Outward is to the right of a counter-clockwise side.
+        let normal = [(b[1] - a[1]) / length, -(b[0] - a[0]) / length];
+        let shift = |p: [f64; 2]| [p[0] + by * normal[0], p[1] + by * normal[1]];
+        [shift(a), shift(b)]
+    };
+    (0..n)
+        .map(|i| {
+            let [p, q] = [moved((i + n - 1) % n), moved(i)];
+            line_meet(p, q)
+        })
+        .collect()
+}
+
+/// Where the lines through two segments meet (not parallel: a convex ring's neighbours).
+fn line_meet(a: Segment, b: Segment) -> [f64; 2] {
+    let r = [a[1][0] - a[0][0], a[1][1] - a[0][1]];
+    let s = [b[1][0] - b[0][0], b[1][1] - b[0][1]];
+    let q = [b[0][0] - a[0][0], b[0][1] - a[0][1]];
+    let t = (q[0] * s[1] - q[1] * s[0]) / (r[0] * s[1] - r[1] * s[0]);
+    lerp(a[0], a[1], t)
+}
+
+/// The openings of a frame whose ring's inner edge is `inner` and whose bars across have centre
+/// lines `bars` and width `width`: the inner polygon less each bar's strip, one convex piece per
+/// side of each bar (none where empty).
+fn holes(inner: &Plan, bars: &[Segment], width: f64) -> Vec<Plan> {
+    let mut pieces = vec![inner.clone()];
+    for bar in bars {
+        let length = distance(bar[0], bar[1]);
+        let normal = [
+            -(bar[1][1] - bar[0][1]) / length,
+            (bar[1][0] - bar[0][0]) / length,
+        ];
+        let level = normal[0] * bar[0][0] + normal[1] * bar[0][1];
+        pieces = pieces
+            .iter()
+            .flat_map(|piece| {
+                [1.0, -1.0].map(|side: f64| {
+                    // Keep side · (n · p − level) ≥ width / 2.
+                    let keep = |p: [f64; 2]| {
+                        side * (normal[0] * p[0] + normal[1] * p[1] - level) - 0.5 * width
+                    };
+                    clip(piece, keep)
+                })
+            })
+            .filter(|piece| piece.len() >= 3 && area(piece) > 4.0 * width * width)
+            .collect();
+    }
+    pieces
+}
+
+/// The part of a convex polygon where `keep` is not negative (Sutherland–Hodgman).
+fn clip(polygon: &Plan, keep: impl Fn([f64; 2]) -> f64) -> Plan {
+    let n = polygon.len();
+    let mut out = Vec::with_capacity(n + 1);
+    for i in 0..n {
+        let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+        let (ka, kb) = (keep(a), keep(b));
+        if ka >= 0.0 {
+            out.push(a);
+        }
+        if (ka >= 0.0) != (kb >= 0.0) {
+            out.push(lerp(a, b, ka / (ka - kb)));
+        }
+    }
+    // A corner on the line comes out twice: once as itself, once as the crossing.
+    out.dedup_by(|p, q| distance(*p, *q) < 1e-9);
+    if out.len() > 1 && distance(out[0], out[out.len() - 1]) < 1e-9 {
+        out.pop();
+    }
+    out
+}
+
+/// The signed area of a polygon (positive counter-clockwise).
+fn area(polygon: &Plan) -> f64 {
+    let n = polygon.len();
+    0.5 * (0..n)
+        .map(|i| {
+            let (a, b) = (polygon[i], polygon[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+}
+
+/// The solid between `outer` and its `holes` (convex, counter-clockwise, inside it) from z = 0
+/// to `top`, as a closed mesh: the faces triangulated by ear clipping, a wall on every edge.
+fn slab(outer: &Plan, holes: &[Plan], top: f64) -> Mesh {
+    // Boundaries with the solid on their left: the outer one counter-clockwise, holes clockwise.
+    let mut rings: Vec<Plan> = vec![outer.clone()];
+    rings.extend(holes.iter().map(|h| h.iter().rev().copied().collect()));
+    let flat: Vec<f64> = rings.iter().flatten().flatten().copied().collect();
+    let mut starts = Vec::new();
+    let mut count = 0;
+    for r in &rings {
+        starts.push(count);
+        count += r.len();
+    }
+    let points = count as u32;
+    let mut mesh = Mesh::default();
+    for k in [0.0, top] {
+        mesh.vertices
+            .extend(rings.iter().flatten().map(|p| [p[0], p[1], k]));
+    }
+    let faces = earcutr::earcut(&flat, &starts[1..], 2).unwrap_or_default();
+    // Ear clipping winds every triangle the same way (a sliver's own sign is rounding): turn
+    // them all counter-clockwise together.
+    let twice_area = |t: &[usize]| {
+        let [pa, pb, pc] = [t[0], t[1], t[2]].map(|i| rings_point(&flat, i as u32));
+        (pb[0] - pa[0]) * (pc[1] - pa[1]) - (pb[1] - pa[1]) * (pc[0] - pa[0])
+    };
+    let ccw = faces.chunks_exact(3).map(twice_area).sum::<f64>() > 0.0;
+    for t in faces.chunks_exact(3) {
+        let [a, b, c] = [t[0], t[1], t[2]].map(|i| i as u32);
+        let [a, b, c] = if ccw { [a, b, c] } else { [a, c, b] };
+        mesh.triangles.push([a + points, b + points, c + points]);
+        mesh.triangles.push([a, c, b]);
+    }
+    for (r, &start) in rings.iter().zip(&starts) {
+        let n = r.len() as u32;
+        let start = start as u32;
+        for i in 0..n {
+            let (a, b) = (start + i, start + (i + 1) % n);
+            mesh.triangles.push([a, b, b + points]);
+            mesh.triangles.push([a, b + points, a + points]);
+        }
+    }
+    mesh
+}
+
+fn rings_point(flat: &[f64], i: u32) -> [f64; 2] {
+    let i = i as usize * 2;
+    [flat[i], flat[i + 1]]
 }
 
 fn surface_pattern(rng: &mut ChaCha8Rng) -> Plan {
@@ -430,7 +738,7 @@ mod tests {
     fn every_draw_is_closed_outward_and_its_path_stands_off_the_surface() {
         for seed in 0..200 {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            let (mesh, strokes) = freeform(&mut rng);
+            let (mesh, strokes, _) = freeform(&mut rng);
             assert!(closed(&mesh), "seed {seed}: mesh not closed");
             assert!(volume(&mesh) > 0.0, "seed {seed}: mesh wound inwards");
             for s in &strokes {
@@ -444,6 +752,66 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Invariant: a frame's skeleton traced from its mesh alone has the plan's nodes. Over 200
+    /// frames: in at least 190 each kind is as many (an oblique crossing of two bars traced as
+    /// two forks a little apart is the miss: 5 of 200), and there every node lies within 40 mm
+    /// of the plan's of its kind, within 15 mm in 95 % of the frames (the raster is 2 mm; a
+    /// frame's farthest node: 95th percentile 12.9 mm, largest 35 mm; the median node 1.7 mm).
+    #[test]
+    fn a_frames_skeleton_from_its_mesh_is_its_plans() {
+        use crate::skeleton::{NodeKind, SKELETON_CELL};
+        let (mut frames, mut agreeing, mut worst) = (0, 0, Vec::new());
+        for seed in 0..2000 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let (mesh, _, plan) = freeform(&mut rng);
+            if plan.nodes.is_empty() {
+                continue;
+            }
+            frames += 1;
+            let traced = Skeleton::of_mesh(&mesh, SKELETON_CELL).unwrap();
+            // In the part's x-y plane: the plan's skeleton lies at z = 0, the mesh's at its
+            // middle depth.
+            let points = |s: &Skeleton, kind: NodeKind| -> Vec<[f64; 3]> {
+                let at = |n: &crate::skeleton::Node| {
+                    let [x, y, _] = s.point(n);
+                    [x, y, 0.0]
+                };
+                s.nodes
+                    .iter()
+                    .filter(|n| n.kind() == kind)
+                    .map(at)
+                    .collect()
+            };
+            let kinds = [NodeKind::Edge, NodeKind::Crossing]
+                .map(|k| (points(&plan, k), points(&traced, k)));
+            if kinds.iter().all(|(want, got)| want.len() == got.len()) {
+                agreeing += 1;
+                let nearest = |p: &[f64; 3], got: &[[f64; 3]]| {
+                    got.iter()
+                        .map(|q| norm3(sub3(*p, *q)))
+                        .fold(f64::INFINITY, f64::min)
+                };
+                let far = kinds
+                    .iter()
+                    .flat_map(|(want, got)| want.iter().map(|p| nearest(p, got)))
+                    .fold(0.0, f64::max);
+                assert!(far < 0.04, "seed {seed}: a node {far} m from the plan's");
+                worst.push(far);
+            }
+            if frames == 200 {
+                break;
+            }
+        }
+        assert_eq!(frames, 200);
+        assert!(
+            agreeing >= 190,
+            "{agreeing} of 200 frames trace the plan's nodes"
+        );
+        worst.sort_by(f64::total_cmp);
+        let p95 = worst[worst.len() * 95 / 100];
+        assert!(p95 < 0.015, "95th percentile {p95} m");
     }
 
     #[test]

@@ -15,8 +15,8 @@
 //!   horizontal bars; one stroke around the frame, one along each bar through the crossings.
 //! - `ushape`, `tshape` (held out from training): a U of two arms on a base, one or two passes;
 //!   a T whose stem stroke turns onto the bar, and a stroke along the bar's other half.
-//! - `freeform`: polylines, arcs, rasters with hairpins on plates, and patterns on cylinders and
-//!   bent sheets with the tool following the surface normal.
+//! - `freeform`: polylines, arcs, rasters with hairpins on plates, patterns on cylinders and
+//!   bent sheets with the tool following the surface normal, and frames of oblique bars.
 
 pub mod freeform;
 pub mod plan;
@@ -96,7 +96,8 @@ pub struct Workpiece {
     pub family: Family,
     pub mesh: Mesh,
     pub strokes: Vec<Stroke>,
-    /// The skeleton of its bars, from the generator's plan (empty for freeform parts).
+    /// The skeleton of its bars, from the generator's plan (empty for freeform parts other
+    /// than frames).
     pub skeleton: Skeleton,
 }
 
@@ -118,12 +119,12 @@ pub fn workpiece(family: Family, seed: u64) -> Workpiece {
         Family::Ushape => ushape(&mut rng),
         Family::Tshape => tshape(&mut rng),
         Family::Freeform => {
-            let (mesh, strokes) = freeform::freeform(&mut rng);
+            let (mesh, strokes, skeleton) = freeform::freeform(&mut rng);
             return Workpiece {
                 family,
                 mesh,
                 strokes,
-                skeleton: Skeleton::default(),
+                skeleton,
             };
         }
     };

@@ -33,7 +33,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 9;
+pub const GENERATOR_VERSION: u32 = 10;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -234,11 +234,12 @@ pub fn object(spec: &Spec, index: usize, cloud_spec: &CloudSpec) -> Result<Objec
     let tagged = Segmenter::default().tag(&part.path());
     let path = knack_live::host_path(&tagged).map_err(|e| fail(e.to_string()))?;
     let cloud = cloud_spec.cloud(&part.mesh, mix(spec.seed, index, 1));
-    // Windows' bars make crossings: the reference draws proximity rules for them. The path is
-    // tagged from the generator's plan (the physics); the features read the mesh's skeleton,
-    // as inference must.
+    // Windows' and freeform frames' bars make edges and crossings: the reference draws
+    // proximity rules for them (the other freeform parts have no skeleton; the other families
+    // are zero-shot tests). The path is tagged from the generator's plan (the physics); the
+    // features read the mesh's skeleton, as inference must.
     let nodes = match spec.family {
-        Family::Window => part.skeleton.counts().map(|n| n > 0),
+        Family::Window | Family::Freeform => part.skeleton.counts().map(|n| n > 0),
         _ => [false; 2],
     };
     let demos = demos(
