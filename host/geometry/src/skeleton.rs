@@ -661,15 +661,18 @@ impl Raster {
         }
         let mut chains: Vec<(usize, usize, Vec<[f64; 2]>)> = Vec::new();
         let mut seen = vec![false; self.solid.len()];
-        let mut id = 0;
+        let (mut id, mut unvisited) = (0, 0);
         loop {
             if id == centres.len() {
                 // A closed line with no junction (a ring of bars alone): a node at its first
-                // cell in raster order, its lowest, a corner of a convex ring.
-                match cells
-                    .iter()
-                    .find(|&&k| !seen[k] && cluster[k] == usize::MAX)
+                // cell in raster order, its lowest, a corner of a convex ring. The cells before
+                // `unvisited` are all traced already, so the search is linear over the raster.
+                while unvisited < cells.len()
+                    && (seen[cells[unvisited]] || cluster[cells[unvisited]] != usize::MAX)
                 {
+                    unvisited += 1;
+                }
+                match cells.get(unvisited) {
                     Some(&k) => {
                         cluster[k] = id;
                         centres.push(vec![k]);
