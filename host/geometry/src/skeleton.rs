@@ -1082,6 +1082,31 @@ impl Skeleton {
 
 #[cfg(test)]
 mod tests {
+    /// Invariant: a mesh that is no part at all (a soup of random triangles, open, crossing
+    /// itself, some degenerate) gives a skeleton or an error, never a panic, and every node it
+    /// gives lies finite and inside the mesh's span.
+    #[test]
+    fn a_triangle_soup_gives_a_skeleton_or_an_error() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        for _ in 0..40 {
+            let n = rng.random_range(1..60usize);
+            let mut v = || -> [f64; 3] { std::array::from_fn(|_| rng.random_range(-0.3..0.3)) };
+            let mesh = Mesh {
+                vertices: (0..3 * n).map(|_| v()).collect(),
+                triangles: (0..n as u32)
+                    .map(|t| [3 * t, 3 * t + 1, 3 * t + 2])
+                    .collect(),
+            };
+            if let Ok(s) = Skeleton::of_mesh(&mesh, SKELETON_CELL) {
+                for node in &s.nodes {
+                    let p = s.point(node);
+                    assert!(p.iter().all(|x| x.is_finite() && x.abs() < 1.0), "{p:?}");
+                }
+            }
+        }
+    }
+
     use super::*;
     use crate::workpiece::{workpiece, Family};
 
