@@ -11,7 +11,7 @@
 //!   the section at middle depth, rasterised, thinned to one-cell lines (Zhang–Suen, then
 //!   the staircase cells of oblique lines taken out), whose ends, junctions and bends are the
 //!   nodes; spurs shorter than the bar's width are pruned, a bend's turn is measured between
-//!   lines fitted a bar's width away, and an oblique crossing thinned into two nearby forks is
+//!   lines fitted half a bar's width to 2.5 widths away, and an oblique crossing thinned into two nearby forks is
 //!   one node.
 
 use crate::workpiece::plan::Rect;
@@ -581,7 +581,7 @@ impl Raster {
     }
 
     /// Takes out the cells an oblique thinned line keeps where it steps as a staircase: a cell
-    /// with two or more neighbours whose removal changes no connection (its Yokoi
+    /// with three or more neighbours, or two on its sides, whose removal changes no connection (its Yokoi
     /// 8-connectivity number is 1), one at a time in raster order until none is left. A line's
     /// cells then have two neighbours wherever it runs, so only its ends, junctions and bends
     /// become nodes (a right-angled bar's straight line has none to take out).
@@ -599,7 +599,11 @@ impl Raster {
                         .step_by(2)
                         .map(|k| open[k] - open[k] * open[(k + 1) % 8] * open[(k + 2) % 8])
                         .sum();
-                    if p.iter().filter(|&&x| x).count() >= 2 && connectivity == 1 {
+                    // Three or more neighbours, or two on its sides (a corner of the line);
+                    // never a line's end, whose two neighbours are a side and a diagonal.
+                    let count = p.iter().filter(|&&x| x).count();
+                    let sides = (0..8).step_by(2).filter(|&k| p[k]).count();
+                    if (count >= 3 || (count == 2 && sides == 2)) && connectivity == 1 {
                         self.solid[j * self.nx + i] = false;
                         changed = true;
                     }
@@ -661,11 +665,12 @@ impl Raster {
         }
         let mut chains: Vec<(usize, usize, Vec<[f64; 2]>)> = Vec::new();
         let mut seen = vec![false; self.solid.len()];
-        let (mut id, mut unvisited) = (0, 0);
+        let (mut id, mut unvisited, mut ring_starts) = (0, 0, Vec::new());
         loop {
             if id == centres.len() {
                 // A closed line with no junction (a ring of bars alone): a node at its first
-                // cell in raster order, its lowest, a corner of a convex ring. The cells before
+                // cell in raster order, its lowest (a corner of a convex polygon ring), kept
+                // only where the ring bends. The cells before
                 // `unvisited` are all traced already, so the search is linear over the raster.
                 while unvisited < cells.len()
                     && (seen[cells[unvisited]] || cluster[cells[unvisited]] != usize::MAX)
@@ -676,6 +681,7 @@ impl Raster {
                     Some(&k) => {
                         cluster[k] = id;
                         centres.push(vec![k]);
+                        ring_starts.push(id);
                     }
                     None => break,
                 }
@@ -723,6 +729,8 @@ impl Raster {
         let half_width = |p: [f64; 2]| full.half_width(p);
         prune_spurs(&mut chains, &points, half_width);
         split_bends(&mut chains, &mut points, 3.0 * self.cell, half_width);
+        // A ring with no bend (round) has no node: its start was only where tracing began.
+        chains.retain(|c| !(c.0 == c.1 && ring_starts.contains(&c.0)));
         join_split_crossings(&mut chains, &mut points, half_width);
         place_on_centre_lines(&mut points, &chains, half_width);
         let mut used: Vec<usize> = chains.iter().flat_map(|c| [c.0, c.1]).collect();
@@ -774,16 +782,18 @@ fn length(line: &[[f64; 2]]) -> f64 {
     line.windows(2).map(|w| distance(w[0], w[1])).sum()
 }
 
+/// How many chain ends meet at node `k` (a loop counts twice).
+fn degree(k: usize, chains: &[Chain]) -> usize {
+    chains
+        .iter()
+        .map(|c| usize::from(c.0 == k) + usize::from(c.1 == k))
+        .sum()
+}
+
 /// Removes chains from a junction to a free end shorter than twice the bar's half width there,
 /// until none is left.
 fn prune_spurs(chains: &mut Vec<Chain>, points: &[[f64; 2]], half_width: impl Fn([f64; 2]) -> f64) {
     loop {
-        let degree = |k: usize, chains: &[Chain]| {
-            chains
-                .iter()
-                .map(|c| usize::from(c.0 == k) + usize::from(c.1 == k))
-                .sum::<usize>()
-        };
         let spur = chains.iter().position(|c| {
             let (d0, d1) = (degree(c.0, chains), degree(c.1, chains));
             let junction = match (d0, d1) {
@@ -864,24 +874,15 @@ fn join_split_crossings(
     half_width: impl Fn([f64; 2]) -> f64,
 ) {
     let half_width = &half_width;
-    let degree = |k: usize, chains: &[Chain]| {
-        chains
-            .iter()
-            .map(|c| usize::from(c.0 == k) + usize::from(c.1 == k))
-            .sum::<usize>()
-    };
     // Whether a chain other than `chains[i]` leaves node `k` along `d` (within 15°): a bar
     // going on straight through, as a window's does from a T-junction to the next crossing.
     let goes_on = |chains: &[Chain], points: &[[f64; 2]], i: usize, k: usize, d: [f64; 2]| {
         let p = points[k];
+        let out = 2.0 * half_width(p);
         chains.iter().enumerate().any(|(j, c)| {
             let far = match (j != i, c.0 == k, c.1 == k) {
-                (true, true, _) => c.2.iter().find(|&&q| distance(q, p) > 2.0 * half_width(p)),
-                (true, _, true) => {
-                    c.2.iter()
-                        .rev()
-                        .find(|&&q| distance(q, p) > 2.0 * half_width(p))
-                }
+                (true, true, _) => c.2.iter().find(|&&q| distance(q, p) > out),
+                (true, _, true) => c.2.iter().rev().find(|&&q| distance(q, p) > out),
                 _ => None,
             };
             far.is_some_and(|q| {
@@ -892,15 +893,18 @@ fn join_split_crossings(
         })
     };
     while let Some(i) = chains.iter().enumerate().position(|(i, c)| {
+        if c.0 == c.1 || degree(c.0, chains) < 3 || degree(c.1, chains) < 3 {
+            return false;
+        }
+        let (long, width) = (length(&c.2), 2.0 * half_width(c.2[c.2.len() / 2]));
+        if long >= width {
+            return false;
+        }
         let (a, b) = (points[c.0], points[c.1]);
         let d = [b[0] - a[0], b[1] - a[1]];
-        let (long, width) = (length(&c.2), 2.0 * half_width(c.2[c.2.len() / 2]));
         let through =
             goes_on(chains, points, i, c.1, d) || goes_on(chains, points, i, c.0, [-d[0], -d[1]]);
-        c.0 != c.1
-            && degree(c.0, chains) >= 3
-            && degree(c.1, chains) >= 3
-            && (long < 0.5 * width || (long < width && !through))
+        long < 0.5 * width || !through
     }) {
         let (keep, gone, _) = chains.remove(i);
         points[keep] = [
@@ -915,6 +919,10 @@ fn join_split_crossings(
                 c.1 = keep;
             }
         }
+        // A second short chain between the two is a loop on the one node now: no bar.
+        chains.retain(|c| {
+            !(c.0 == keep && c.1 == keep && length(&c.2) < 4.0 * half_width(points[keep]))
+        });
     }
 }
 
@@ -1084,11 +1092,13 @@ impl Skeleton {
 mod tests {
     /// Invariant: a mesh that is no part at all (a soup of random triangles, open, crossing
     /// itself, some degenerate) gives a skeleton or an error, never a panic, and every node it
-    /// gives lies finite and inside the mesh's span.
+    /// gives lies finite and inside the mesh's span (the sphere about its vertices' centre
+    /// through the farthest, a cell of margin). Some soups give one.
     #[test]
     fn a_triangle_soup_gives_a_skeleton_or_an_error() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(41);
+        let mut given = 0;
         for _ in 0..40 {
             let n = rng.random_range(1..60usize);
             let mut v = || -> [f64; 3] { std::array::from_fn(|_| rng.random_range(-0.3..0.3)) };
@@ -1099,12 +1109,24 @@ mod tests {
                     .collect(),
             };
             if let Ok(s) = Skeleton::of_mesh(&mesh, SKELETON_CELL) {
+                given += usize::from(!s.nodes.is_empty());
+                // Inside the sphere about the vertices' centre through the farthest of them.
+                let n = mesh.vertices.len() as f64;
+                let centre: [f64; 3] =
+                    std::array::from_fn(|k| mesh.vertices.iter().map(|v| v[k]).sum::<f64>() / n);
+                let from = |p: [f64; 3]| {
+                    let d: [f64; 3] = std::array::from_fn(|k| p[k] - centre[k]);
+                    dot(d, d).sqrt()
+                };
+                let radius = mesh.vertices.iter().map(|&v| from(v)).fold(0.0, f64::max);
                 for node in &s.nodes {
                     let p = s.point(node);
-                    assert!(p.iter().all(|x| x.is_finite() && x.abs() < 1.0), "{p:?}");
+                    assert!(p.iter().all(|x| x.is_finite()), "{p:?}");
+                    assert!(from(p) <= radius + SKELETON_CELL, "{p:?} beyond {radius}");
                 }
             }
         }
+        assert!(given > 0, "no soup gave a skeleton");
     }
 
     use super::*;

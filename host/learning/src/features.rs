@@ -521,7 +521,8 @@ pub const CROSSING_HOLD: usize = 4;
 /// crosses halfway between the two on straight steps: the distance to the nearest node of
 /// `reach`'s type at a crossing into the factor (the tool entering the zone, a settling
 /// distance late) and at one out of it (leaving, as late), the mean of the two medians. The
-/// body's lag shifts the two by as much either way, so it cancels. Counts only a crossing
+/// body's lag shifts the two by nearly as much either way (the speeds on the two sides
+/// differ), so it nearly cancels. Counts only a crossing
 /// between straight steps, with the speed settled at the value before it and at the other
 /// after it within [`CROSSING_STEPS`], [`CROSSING_HOLD`] steps in a row (so not a corner's
 /// ramp, nor noise about the midpoint away from a zone's edge), on straight steps outside the

@@ -651,8 +651,9 @@ fn bounds(points: impl Iterator<Item = [f64; 3]>) -> Option<([f64; 3], [f64; 3])
     })
 }
 
-/// The proximity rule of class `class` (into [`PROXIMITY_CLASSES`]): the network's factor and
-/// threshold, clamped to their ranges; neutral for `none`.
+/// The proximity rule of class `class` (into [`PROXIMITY_CLASSES`]) with `factor` and
+/// `threshold` (read from the demonstration where it shows them, else the network's), clamped
+/// to their ranges; neutral for `none`.
 fn proximity_rule(class: usize, factor: f32, threshold: f32) -> Rule {
     let target = PROXIMITY_CLASSES
         .get(class)

@@ -157,7 +157,7 @@ fn no_reading_without_settled_straights() {
 /// corners only), it is within 2 mm of the rule's.
 #[test]
 fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
-    // A fifth of the network's threshold MAE (7.7 mm); these read within 1.2 mm.
+    // A quarter of the network's threshold MAE (7.7 mm); these read within 1.2 mm.
     const THRESHOLD_WITHIN: f32 = 0.002;
     // Crossing, edge: an edge's zone is around a frame's corner, where a fast factor's speed
     // still climbs out of the corner's slow-down (these read up to 0.024 low).

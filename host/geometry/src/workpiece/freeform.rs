@@ -122,13 +122,21 @@ fn frame(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>, Skeleton) {
     let ring = ring(rng);
     let mut bars = bars_across(rng, &ring, width);
     let inner = offset(&ring, -0.5 * width);
+    let outer = offset(&ring, 0.5 * width);
     // Each bar across opens one more hole, and a crossing one more: a bar cutting off a corner
-    // too small to leave a hole is dropped (the part would be solid there).
-    let mut openings = holes(&inner, &bars, width);
-    while openings.len() != 1 + bars.len() + crossings(&bars) {
-        bars.pop();
-        openings = holes(&inner, &bars, width);
-    }
+    // too small to leave a hole is dropped (the part would be solid there), as is one whose
+    // faces would not triangulate whole (none seen; a ring with one opening always does).
+    let mesh = loop {
+        let openings = holes(&inner, &bars, width);
+        let fits = openings.len() == 1 + bars.len() + crossings(&bars);
+        if let Some(mesh) = fits.then(|| slab(&outer, &openings, top)).flatten() {
+            break mesh;
+        }
+        if bars.pop().is_none() {
+            // Not even the ring alone: a convex plate, which always triangulates.
+            break slab(&outer, &[], top).unwrap_or_default();
+        }
+    };
     let n = ring.len();
     let mut lines: Vec<Segment> = (0..n).map(|i| [ring[i], ring[(i + 1) % n]]).collect();
     lines.extend(bars.iter().copied());
@@ -140,12 +148,7 @@ fn frame(rng: &mut ChaCha8Rng) -> (Mesh, Vec<Stroke>, Skeleton) {
     round.push(lerp(ring[0], last, 0.5 * width / back));
     let mut strokes = vec![surface.stroke("frame", &round)];
     strokes.extend(bars.iter().map(|b| surface.stroke("frame", &b.to_vec())));
-    let outer = offset(&ring, 0.5 * width);
-    (
-        slab(&outer, &openings, top),
-        strokes,
-        Skeleton::of_lines(&lines),
-    )
+    (mesh, strokes, Skeleton::of_lines(&lines))
 }
 
 /// How many pairs of `bars` cross.
@@ -363,7 +366,7 @@ fn area(polygon: &Plan) -> f64 {
 
 /// The solid between `outer` and its `holes` (convex, counter-clockwise, inside it) from z = 0
 /// to `top`, as a closed mesh: the faces triangulated by ear clipping, a wall on every edge.
-fn slab(outer: &Plan, holes: &[Plan], top: f64) -> Mesh {
+fn slab(outer: &Plan, holes: &[Plan], top: f64) -> Option<Mesh> {
     // Boundaries with the solid on their left: the outer one counter-clockwise, holes clockwise.
     let mut rings: Vec<Plan> = vec![outer.clone()];
     rings.extend(holes.iter().map(|h| h.iter().rev().copied().collect()));
@@ -380,7 +383,12 @@ fn slab(outer: &Plan, holes: &[Plan], top: f64) -> Mesh {
         mesh.vertices
             .extend(rings.iter().flatten().map(|p| [p[0], p[1], k]));
     }
-    let faces = earcutr::earcut(&flat, &starts[1..], 2).unwrap_or_default();
+    let faces = earcutr::earcut(&flat, &starts[1..], 2).ok()?;
+    // A polygon of `count` corners with `holes` holes has that many triangles, or some are
+    // missing.
+    if faces.len() / 3 != count + 2 * holes.len() - 2 {
+        return None;
+    }
     // Ear clipping winds every triangle the same way (a sliver's own sign is rounding): turn
     // them all counter-clockwise together.
     let twice_area = |t: &[usize]| {
@@ -403,7 +411,7 @@ fn slab(outer: &Plan, holes: &[Plan], top: f64) -> Mesh {
             mesh.triangles.push([a, b + points, a + points]);
         }
     }
-    mesh
+    Some(mesh)
 }
 
 fn rings_point(flat: &[f64], i: u32) -> [f64; 2] {
@@ -757,8 +765,9 @@ mod tests {
     /// Invariant: a frame's skeleton traced from its mesh alone has the plan's nodes. Over 200
     /// frames: in at least 190 each kind is as many (an oblique crossing of two bars traced as
     /// two forks a little apart is the miss: 5 of 200), and there every node lies within 40 mm
-    /// of the plan's of its kind, within 15 mm in 95 % of the frames (the raster is 2 mm; a
-    /// frame's farthest node: 95th percentile 12.9 mm, largest 35 mm; the median node 1.7 mm).
+    /// of the plan's of its kind and every plan node within 40 mm of a traced one, within 15 mm
+    /// in 95 % of the frames (the raster is 2 mm; a frame's farthest node: 95th percentile
+    /// 12.9 mm, largest 35 mm; the median node 1.7 mm).
     #[test]
     fn a_frames_skeleton_from_its_mesh_is_its_plans() {
         use crate::skeleton::{NodeKind, SKELETON_CELL};
@@ -793,9 +802,14 @@ mod tests {
                         .map(|q| norm3(sub3(*p, *q)))
                         .fold(f64::INFINITY, f64::min)
                 };
+                // Both ways: every plan node near a traced one, and every traced one near a
+                // plan node (so no two plan nodes share one traced node).
                 let far = kinds
                     .iter()
-                    .flat_map(|(want, got)| want.iter().map(|p| nearest(p, got)))
+                    .flat_map(|(want, got)| {
+                        let there = want.iter().map(|p| nearest(p, got));
+                        there.chain(got.iter().map(|q| nearest(q, want)))
+                    })
                     .fold(0.0, f64::max);
                 assert!(far < 0.04, "seed {seed}: a node {far} m from the plan's");
                 worst.push(far);
