@@ -580,25 +580,38 @@ impl RuleModel {
             // unknown (its value is the network's), and the factor is the network's too.
             let straight = (velocity.target == Target::Straight).then_some(velocity.value);
             let known = straight.is_none() || steady[0].is_some();
-            // Where the factor is read, so is the threshold, from where the speed changes.
-            // A reading on the other side of the nominal from the network's factor is a
-            // corner's ramp read as a plateau (a slow corner in a fast zone), not the factor.
-            let read = reach.filter(|_| known).and_then(|reach| {
-                let factor = proximity_steady_state(features, reach, straight)
-                    .filter(|read| (read - 1.0) * (raw[2] - 1.0) > 0.0)?;
-                let outside = straight.unwrap_or(1.0);
-                Some((
-                    factor,
-                    proximity_threshold(features, reach, factor, outside),
-                ))
-            });
-            let factor = read.map_or(raw[2], |r| r.0);
-            let threshold = read.and_then(|r| r.1).unwrap_or(raw[3]);
+            let (factor, threshold) = match reach.filter(|_| known) {
+                Some(reach) => proximity_values(features, reach, straight, [raw[2], raw[3]]),
+                None => (raw[2], raw[3]),
+            };
             inference.rules.push(proximity_rule(pc, factor, threshold));
             inference.confidence.push(pp);
             inference.class_index.push(pc);
         }
         Ok(inference)
+    }
+}
+
+/// The proximity factor and threshold knack injects for a rule whose reach the network
+/// predicts, given the straights' own speed (`straight`, `None` for the nominal) and the
+/// network's `[factor, threshold]`: where the factor is read from the demonstration, so is the
+/// threshold, from where the speed changes (else each is the network's). A reading on the
+/// other side of the nominal from the network's factor is a corner's ramp read as a plateau
+/// (a slow corner in a fast zone), not the factor: the network's values are kept.
+fn proximity_values(
+    features: &[[f32; FEATURES]],
+    reach: NodeReach,
+    straight: Option<f32>,
+    [factor, threshold]: [f32; 2],
+) -> (f32, f32) {
+    let read = proximity_steady_state(features, reach, straight)
+        .filter(|read| (read - 1.0) * (factor - 1.0) > 0.0);
+    match read {
+        Some(read) => {
+            let within = proximity_threshold(features, reach, read, straight.unwrap_or(1.0));
+            (read, within.unwrap_or(threshold))
+        }
+        None => (factor, threshold),
     }
 }
 
@@ -749,6 +762,37 @@ mod tests {
     #![allow(clippy::indexing_slicing)]
     use super::*;
     use crate::features::SPEED;
+
+    /// A straight run at the nominal speed past an edge node (distance feature 0 at step 60)
+    /// whose zone, steps 40 to 80 (within 20 of 60: 80 mm, the distance feature 0.53), holds
+    /// the speed `inside`.
+    fn past_an_edge(inside: f32) -> Vec<[f32; FEATURES]> {
+        (0..120)
+            .map(|i| {
+                let mut f = [0.0; FEATURES];
+                let from = (i as f32 - 60.0).abs() * 0.004;
+                f[crate::features::EDGE_NEAR] = (from / 0.15).min(1.0);
+                f[SPEED] = if (40..80).contains(&i) { inside } else { 1.0 };
+                f
+            })
+            .collect()
+    }
+
+    /// Invariant: a factor the demonstration shows is injected, with its threshold read
+    /// from where the speed changes, when the network puts the factor on the same side of
+    /// the nominal; on the other side, the network's factor and threshold are kept whole.
+    #[test]
+    fn a_proximity_reading_across_the_nominal_from_the_network_is_not_taken() {
+        let reach = NodeReach::of(Target::Edge, 0.08).unwrap();
+        let zone = past_an_edge(0.66);
+        let (factor, threshold) = proximity_values(&zone, reach, None, [0.7, 0.05]);
+        assert_eq!(factor, 0.66);
+        assert!((threshold - 0.08).abs() < 0.005, "threshold {threshold}");
+        assert_eq!(
+            proximity_values(&zone, reach, None, [1.2, 0.05]),
+            (1.2, 0.05)
+        );
+    }
 
     fn steps(n: usize, pace: f32) -> Vec<[f32; FEATURES]> {
         let mut row = [0.0; FEATURES];

@@ -221,3 +221,75 @@ fn a_proximity_rule_reads_back_from_the_speed_near_its_nodes() {
     assert!(given >= 12, "only {given} of 30 read");
     assert!(thresholds >= 11, "only {thresholds} of 30 thresholds read");
 }
+
+/// Invariant: the same readings on freeform frames, whose bars meet at any angle and whose
+/// skeleton the features trace from the mesh alone (the physics is tagged from the plan), on
+/// 24 frames with a rule drawn as the reference draws it, beside no straight rule: every
+/// factor read within 0.015 (crossing) or 0.05 (edge: within 35 mm of a frame's corner the
+/// zone is mostly the corner and the climb out of its slow-down, and fast factors read up to
+/// 0.043 low), every threshold within 2 mm (these: 1.4); 21 factors and 17 thresholds read.
+#[test]
+fn a_proximity_rule_reads_back_on_oblique_frames() {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(23);
+    let (mut frames, mut factors, mut thresholds) = (0, 0, 0);
+    for seed in 0..400u64 {
+        let part = workpiece(Family::Freeform, seed);
+        let [edges, crossings] = part.skeleton.counts();
+        if edges == 0 {
+            continue;
+        }
+        let node = if crossings > 0 && rng.random_bool(0.5) {
+            Target::Crossing
+        } else {
+            Target::Edge
+        };
+        let factor = if rng.random_bool(0.5) {
+            rng.random_range(0.5..0.9)
+        } else {
+            rng.random_range(1.1..1.5)
+        };
+        let threshold = rng.random_range(0.02..0.08);
+        let rules = [Rule::proximity(node, factor, threshold)];
+        let path = host_path(&Segmenter::default().tag(&part.path())).unwrap();
+        let robot = ControlParams::default();
+        let demo = demonstrate(&*path, &RuleSet::new(&rules).unwrap(), robot)
+            .unwrap()
+            .samples;
+        let skeleton = knack_learning::dataset::mesh_skeleton(&part.mesh);
+        let f = features(&demo, Pace::of(&robot), &skeleton);
+        let reach = NodeReach::of(node, threshold).unwrap();
+        let read = proximity_steady_state(&f, reach, None);
+        let within = read.and_then(|r| proximity_threshold(&f, reach, r, 1.0));
+        eprintln!("frame {seed} {node:?} {factor:.3} within {threshold:.4}: {read:?} {within:?}");
+        if let Some(read) = read {
+            let bound = if node == Target::Crossing {
+                0.015
+            } else {
+                0.05
+            };
+            assert!(
+                (read - factor).abs() < bound,
+                "{seed}: {factor} read {read}"
+            );
+            factors += 1;
+        }
+        if let Some(within) = within {
+            assert!(
+                (within - threshold).abs() < 0.002,
+                "{seed}: {threshold} read {within}"
+            );
+            thresholds += 1;
+        }
+        frames += 1;
+        if frames == 24 {
+            break;
+        }
+    }
+    eprintln!("{factors} factors and {thresholds} thresholds read of {frames}");
+    assert_eq!(frames, 24);
+    assert!(
+        factors >= 18 && thresholds >= 14,
+        "{factors} factors, {thresholds} thresholds"
+    );
+}
