@@ -926,20 +926,10 @@ fn join_split_crossings(
     }
 }
 
-/// The direction of the line `cells` (a chain's cells, in order) runs away from `q` over
-/// the stretch from 1 to 5 half widths `hw` from it (as [`place_on_centre_lines`] fits
-/// them: the thinned line rounds a bend off nearer), pointing away from `q`; none over fewer
-/// than four cells.
+/// The direction the line `cells` (a chain's cells) runs away from `q`, fitted as
+/// [`line_near`] fits it (the thinned line rounds a bend off nearer).
 fn direction(cells: &[[f64; 2]], q: [f64; 2], hw: f64) -> Option<[f64; 2]> {
-    let near: Vec<[f64; 2]> = cells
-        .iter()
-        .copied()
-        .filter(|&p| (hw..=5.0 * hw).contains(&distance(p, q)))
-        .collect();
-    if near.len() < 4 {
-        return None;
-    }
-    let (c, d) = fitted_line(&near);
+    let (c, d) = line_near(cells, q, hw)?;
     let away = [c[0] - q[0], c[1] - q[1]];
     let sign = if away[0] * d[0] + away[1] * d[1] < 0.0 {
         -1.0
@@ -964,14 +954,7 @@ fn place_on_centre_lines(
         let lines: Vec<([f64; 2], [f64; 2])> = chains
             .iter()
             .filter(|c| c.0 == k || c.1 == k)
-            .filter_map(|c| {
-                let near: Vec<[f64; 2]> =
-                    c.2.iter()
-                        .copied()
-                        .filter(|&p| (hw..=5.0 * hw).contains(&distance(p, node)))
-                        .collect();
-                (near.len() >= 4).then(|| fitted_line(&near))
-            })
+            .filter_map(|c| line_near(&c.2, node, hw))
             .collect();
         if lines.len() < 2 {
             continue;
@@ -998,6 +981,17 @@ fn place_on_centre_lines(
             *point = x;
         }
     }
+}
+
+/// The line fitted to the `cells` from 1 to 5 half widths `hw` from `q` (the thinned cells
+/// nearer a node bend towards it): a point on it and its direction; none over fewer than four.
+fn line_near(cells: &[[f64; 2]], q: [f64; 2], hw: f64) -> Option<([f64; 2], [f64; 2])> {
+    let near: Vec<[f64; 2]> = cells
+        .iter()
+        .copied()
+        .filter(|&p| (hw..=5.0 * hw).contains(&distance(p, q)))
+        .collect();
+    (near.len() >= 4).then(|| fitted_line(&near))
 }
 
 /// A point on and the direction of the line through `points` (their principal axis).

@@ -543,9 +543,8 @@ pub fn proximity_threshold(
     // The speed holds at `value` for [`CROSSING_HOLD`] steps in a row within the steps `order`
     // walks (a ramp passing through it does not), all straight outside the zone; inside, the
     // factor may hold on into a corner (an edge node is a frame's corner).
-    let settles = |order: &mut dyn Iterator<Item = usize>, value: f32| {
+    let settles = |order: &mut dyn Iterator<Item = usize>, value: f32, inside: bool| {
         let mut run = 0;
-        let inside = value == factor;
         order
             .take(CROSSING_STEPS)
             .take_while(|&i| inside || straight(i))
@@ -571,7 +570,10 @@ pub fn proximity_threshold(
         } else {
             (factor, outside)
         };
-        if !settles(&mut (0..=i).rev(), before) || !settles(&mut (i + 1..features.len()), after) {
+        let (before_inside, after_inside) = (!into, into);
+        if !settles(&mut (0..=i).rev(), before, before_inside)
+            || !settles(&mut (i + 1..features.len()), after, after_inside)
+        {
             continue;
         }
         let at = near_a + (near_b - near_a) * a / (a - b);
