@@ -6,7 +6,8 @@
 //! rules drawn as in the data sets, simulated by the core on the robot (default: the default
 //! robot) at every tick. Each is inferred as recorded, then again: replayed at 0.25×, 0.5×, 2×
 //! and 4× against a robot that much faster; in the named poses and in 8 poses drawn
-//! uniformly from SO(3) (translated up to 20 m, the tool rolled); and with the robot's nominal
+//! uniformly from SO(3) (translated up to 20 m, the tool rolled); recorded from 0.5, 1 and 2 mm
+//! along the path (where the 4 mm feature steps fall); and with the robot's nominal
 //! speed declared 20 % low and high. Per variant the table gives the share of demonstrations
 //! whose two classes equal the as-recorded answer, the largest and the 95th-percentile
 //! difference of each value from it, and the class accuracy and active-rule MAE against the
@@ -31,6 +32,8 @@ struct Variant {
     pace: f64,
     declared: f32,
     pose: ScenePose,
+    /// Path the recording misses at its start, metres.
+    late: f64,
 }
 
 fn variants() -> Vec<Variant> {
@@ -39,6 +42,7 @@ fn variants() -> Vec<Variant> {
         pace,
         declared,
         pose: ScenePose::default(),
+        late: 0.0,
     };
     let mut v = vec![plain("as recorded", 1.0, 1.0)];
     for k in [0.25, 0.5, 2.0, 4.0] {
@@ -50,6 +54,7 @@ fn variants() -> Vec<Variant> {
             pace: 1.0,
             declared: 1.0,
             pose,
+            late: 0.0,
         });
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
@@ -59,6 +64,13 @@ fn variants() -> Vec<Variant> {
             pace: 1.0,
             declared: 1.0,
             pose: ScenePose::uniform(&mut rng),
+            late: 0.0,
+        });
+    }
+    for mm in [0.5, 1.0, 2.0] {
+        v.push(Variant {
+            late: mm * 1e-3,
+            ..plain(&format!("recording starts {mm} mm later"), 1.0, 1.0)
         });
     }
     v.push(plain("nominal declared −20 %", 1.0, 0.8));
@@ -74,8 +86,21 @@ fn infer(
     v: &Variant,
 ) -> anyhow::Result<Inference> {
     let pace = Pace::of(robot).faster(v.pace as f32 * v.declared);
-    let demo = v.pose.samples(&retimed(demo, v.pace));
+    let demo = v.pose.samples(&retimed(started_late(demo, v.late), v.pace));
     Ok(model.infer_demonstration(&demo, &v.pose.mesh(mesh), pace)?)
+}
+
+/// `demo` from its first sample at least `late` metres along its path.
+fn started_late(demo: &[Sample], late: f64) -> &[Sample] {
+    let mut travelled = 0.0;
+    let start = demo
+        .windows(2)
+        .position(|w| {
+            travelled += (w[1].position - w[0].position).map(f64::from).norm();
+            travelled >= late
+        })
+        .map_or(0, |i| i + usize::from(late > 0.0));
+    &demo[start..]
 }
 
 fn quantile(mut v: Vec<f32>, q: f64) -> f32 {

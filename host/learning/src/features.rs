@@ -248,6 +248,45 @@ pub fn resample(samples: impl IntoIterator<Item = Sample>) -> Vec<Sample> {
     r.finish()
 }
 
+/// Resamples `samples` from the point `offset` metres (straight-line distance, less than
+/// [`SAMPLE_SPACING`]) from the first, as if the recording had started there: the kept samples
+/// fall at another place along the path ([`PHASES`]). Empty where the path never gets that far.
+pub fn resample_from(samples: &[Sample], offset: f64) -> Vec<Sample> {
+    let Some((first, rest)) = samples.split_first() else {
+        return Vec::new();
+    };
+    if offset <= 0.0 {
+        return resample(samples.iter().copied());
+    }
+    let Some(far) = rest.iter().position(|s| distance(s, first) >= offset) else {
+        return Vec::new();
+    };
+    let before = if far == 0 { first } else { &rest[far - 1] };
+    let start = crossing(first, before, &rest[far], offset);
+    resample(std::iter::once(start).chain(rest[far..].iter().copied()))
+}
+
+/// How many places along the path a demonstration's feature steps are laid at for inference
+/// ([`resample_from`] at offsets `k / PHASES` of [`SAMPLE_SPACING`]), the network's answers
+/// averaged over them: where the steps fall against a corner moves the corner's features,
+/// and a recording that starts a little later, or a pose that rounds the positions
+/// differently, moves the steps (MODELS.md, "Pose and pace"). Averaged over a whole spacing,
+/// the answer hardly depends on where the recording starts.
+pub const PHASES: usize = 8;
+
+/// [`prepare`] at each of the [`PHASES`] places along the path (the first is `prepare`'s own).
+pub fn prepare_phases(
+    recorded: Vec<Sample>,
+    pace: Pace,
+) -> (Vec<Vec<Sample>>, crate::denoise::Noise) {
+    let (denoised, noise) = crate::denoise::denoise(recorded, pace);
+    let spacing = f64::from(SAMPLE_SPACING);
+    let phases = (0..PHASES)
+        .map(|k| resample_from(&denoised, spacing * k as f64 / PHASES as f64))
+        .collect();
+    (phases, noise)
+}
+
 /// The most path a demonstration may travel to be prepared ([`prepare`]), metres: 250,000
 /// samples of [`SAMPLE_SPACING`], ten times a long car-body demonstration. A recording whose
 /// samples jump by kilometres would otherwise make millions of samples.
@@ -635,6 +674,46 @@ fn settled(values: Vec<f32>, neutral: f32, band: f32) -> Option<f32> {
 mod tests {
     use super::*;
     use knack_core::Quat;
+
+    /// Invariant: resampled from an offset, the first kept sample lies that far from the
+    /// recording's first (time interpolated alike), every later one a spacing from the one
+    /// before; from 0 the resampling is the plain one, and an offset the path never reaches
+    /// gives none. On a bent path of random ticks, for random offsets under a spacing.
+    #[test]
+    fn resampling_from_an_offset_starts_there() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        for _ in 0..20 {
+            let turn = rng.random_range(0.0..std::f32::consts::PI);
+            let mut t = 0.0;
+            let samples: Vec<Sample> = (0..400)
+                .map(|i| {
+                    t += rng.random_range(0.0005..0.002);
+                    let s = (i as f32 * 0.0001).min(0.02);
+                    let r = (i as f32 * 0.0001 - 0.02).max(0.0);
+                    Sample {
+                        t,
+                        position: Vec3::new(s + r * turn.cos(), r * turn.sin(), 0.0),
+                        orientation: Quat::identity(),
+                    }
+                })
+                .collect();
+            assert_eq!(
+                resample_from(&samples, 0.0),
+                resample(samples.iter().copied())
+            );
+            let offset = rng.random_range(0.0002..f64::from(SAMPLE_SPACING));
+            let kept = resample_from(&samples, offset);
+            let first = distance(&kept[0], &samples[0]);
+            assert!((first - offset).abs() < 1e-6, "{first} for {offset}");
+            assert!(kept[0].t > samples[0].t && kept[0].t < samples[samples.len() - 1].t);
+            for w in kept[..kept.len() - 1].windows(2) {
+                let d = distance(&w[0], &w[1]);
+                assert!((d - f64::from(SAMPLE_SPACING)).abs() < 1e-6, "{d}");
+            }
+            assert!(resample_from(&samples[..2], offset).is_empty());
+        }
+    }
 
     #[test]
     fn resampling_keeps_a_sample_per_spacing_and_features_carry_speed() {

@@ -18,9 +18,9 @@
 //! most as many plans as multiples of the bucket up to the longest demonstration seen.
 
 use crate::features::{
-    features, pace_warning, prepare, proximity_steady_state, proximity_threshold, straight_pace,
-    straight_steady_state, travel, NodeReach, Pace, FEATURES, FEATURE_NAMES, MAX_TRAVEL,
-    SAMPLE_SPACING,
+    features, pace_warning, prepare_phases, proximity_steady_state, proximity_threshold,
+    straight_pace, straight_steady_state, travel, NodeReach, Pace, FEATURES, FEATURE_NAMES,
+    MAX_TRAVEL, SAMPLE_SPACING,
 };
 use crate::labels::{target_of, NONE, PROXIMITY_CLASSES};
 use knack_core::{Rule, RuleKind, Target, MAX_THRESHOLD_M};
@@ -425,9 +425,12 @@ impl RuleModel {
         &self.robot
     }
 
-    /// The rules a demonstration, recorded at `pace`, shows on its workpiece: resampled,
-    /// turned into features, the workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and
-    /// inferred, with a warning when its pace is far from the robot's. Every command that
+    /// The rules a demonstration, recorded at `pace`, shows on its workpiece: resampled at
+    /// each of the [`PHASES`](crate::features::PHASES) places along its path, turned into
+    /// features, the workpiece's mesh sampled into a cloud ([`CLOUD_SEED`]), and inferred, the
+    /// network's answers averaged over the places (the values read from the demonstration
+    /// where it settles come from the first, the recording as it starts), with a warning when
+    /// its pace is far from the robot's. Every command that
     /// infers from a demonstration goes through here.
     pub fn infer_demonstration(
         &self,
@@ -444,19 +447,29 @@ impl RuleModel {
                 limit: MAX_TRAVEL,
             });
         }
-        let (samples, noise) = prepare(demo.to_vec(), pace);
-        let features = features(&samples, pace, &skeleton);
-        if features.len() < 2 {
+        let (phases, noise) = prepare_phases(demo.to_vec(), pace);
+        let phases: Vec<_> = phases
+            .iter()
+            .map(|samples| features(samples, pace, &skeleton))
+            .filter(|f| f.len() >= 2)
+            .collect();
+        let Some(features) = phases.first() else {
             return Err(ModelError::TooLittle { metres });
-        }
+        };
         let mut warnings = noise.warnings();
-        warnings.extend(pace_warning(&features, pace));
+        warnings.extend(pace_warning(features, pace));
         warnings.extend(self.robot.warning(pace));
         warnings.extend(part_warning(demo, cad));
         if let Some(seen) = &self.seen {
-            warnings.extend(seen.unusual(&features));
+            warnings.extend(seen.unusual(features));
         }
-        let mut inference = self.infer(&features, &cloud)?;
+        let embedding = self.embed(&cloud)?;
+        let answers = phases
+            .iter()
+            .map(|f| self.answer(f, &embedding))
+            .collect::<Result<Vec<_>, _>>()?;
+        let answer = Answer::mean(&answers).ok_or(ModelError::TooLittle { metres })?;
+        let mut inference = self.decide(features, &answer);
         if !self.infers_proximity() {
             let rules = inference.rules.len().min(2);
             inference.rules.truncate(rules);
@@ -504,6 +517,15 @@ impl RuleModel {
         features: &[[f32; FEATURES]],
         cad: &CadEmbedding,
     ) -> Result<Inference, ModelError> {
+        Ok(self.decide(features, &self.answer(features, cad)?))
+    }
+
+    /// The network's answer to one demonstration's features.
+    fn answer(
+        &self,
+        features: &[[f32; FEATURES]],
+        cad: &CadEmbedding,
+    ) -> Result<Answer, ModelError> {
         if features.len() < 2 {
             return Err(ModelError::TooShort(features.len()));
         }
@@ -533,23 +555,33 @@ impl RuleModel {
                 .copied()
                 .collect())
         };
-        let (v, o) = (view(0)?, view(1)?);
-        let (p, values) = match self.proximity {
-            true => (Some(view(2)?), view(3)?),
-            false => (None, view(2)?),
+        let mut probabilities = vec![softmax(&view(0)?), softmax(&view(1)?)];
+        let values = match self.proximity {
+            true => {
+                probabilities.push(softmax(&view(2)?));
+                view(3)?
+            }
+            false => view(2)?,
         };
-        let pick = |logits: &[f32]| {
-            let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
-            let sum: f32 = exp.iter().sum();
-            let best = (0..exp.len()).fold(0, |b, i| if exp[i] > exp[b] { i } else { b });
-            (best, exp[best] / sum)
-        };
-        let (vc, vp) = pick(&v);
-        let (oc, op) = pick(&o);
         let neutral = [1.0, 0.0, 1.0, 0.0];
-        let raw: [f32; 4] = std::array::from_fn(|k| values.get(k).copied().unwrap_or(neutral[k]));
-        let proximity = p.as_deref().map(pick);
+        Ok(Answer {
+            probabilities,
+            values: std::array::from_fn(|k| values.get(k).copied().unwrap_or(neutral[k])),
+        })
+    }
+
+    /// The rules knack injects from the network's answer to a demonstration's features: its
+    /// classes, and per rule the value read from the demonstration where it settles, else the
+    /// network's.
+    fn decide(&self, features: &[[f32; FEATURES]], answer: &Answer) -> Inference {
+        let pick = |p: &[f32]| {
+            let best = (0..p.len()).fold(0, |b, i| if p[i] > p[b] { i } else { b });
+            (best, p.get(best).copied().unwrap_or(0.0))
+        };
+        let (vc, vp) = pick(&answer.probabilities[0]);
+        let (oc, op) = pick(&answer.probabilities[1]);
+        let raw = answer.values;
+        let proximity = answer.probabilities.get(2).map(|p| pick(p));
         let threshold = raw[3].clamp(0.0, MAX_THRESHOLD_M);
         let reach = proximity.and_then(|(pc, _)| {
             let target = PROXIMITY_CLASSES.get(pc).copied()?;
@@ -588,8 +620,46 @@ impl RuleModel {
             inference.confidence.push(pp);
             inference.class_index.push(pc);
         }
-        Ok(inference)
+        inference
     }
+}
+
+/// The network's answer to one demonstration: each rule's class probabilities (velocity,
+/// orientation, and proximity where the model has the head) and the four regression values
+/// (velocity factor, tilt, proximity factor and threshold; neutral where the model has none).
+#[derive(Clone, Debug)]
+struct Answer {
+    probabilities: Vec<Vec<f32>>,
+    values: [f32; 4],
+}
+
+impl Answer {
+    /// The mean of the answers to one demonstration laid at several places along its path
+    /// ([`PHASES`]): probabilities and values averaged alike.
+    fn mean(answers: &[Answer]) -> Option<Answer> {
+        let first = answers.first()?;
+        let n = answers.len() as f32;
+        let mean = |pick: &dyn Fn(&Answer) -> f32| answers.iter().map(pick).sum::<f32>() / n;
+        Some(Answer {
+            probabilities: (0..first.probabilities.len())
+                .map(|r| {
+                    (0..first.probabilities[r].len())
+                        .map(|c| {
+                            mean(&|a: &Answer| a.probabilities[r].get(c).copied().unwrap_or(0.0))
+                        })
+                        .collect()
+                })
+                .collect(),
+            values: std::array::from_fn(|k| mean(&|a: &Answer| a.values[k])),
+        })
+    }
+}
+
+fn softmax(logits: &[f32]) -> Vec<f32> {
+    let max = logits.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let exp: Vec<f32> = logits.iter().map(|l| (l - max).exp()).collect();
+    let sum: f32 = exp.iter().sum();
+    exp.iter().map(|e| e / sum).collect()
 }
 
 /// The proximity factor and threshold knack injects for a rule whose reach the network

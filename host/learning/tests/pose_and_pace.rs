@@ -12,7 +12,7 @@ use knack_learning::transfer::samples;
 use knack_learning::RuleModel;
 use knack_live::host_path;
 use knack_live::simulate::simulate_all;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
@@ -25,7 +25,8 @@ fn model(family: Family) -> RuleModel {
 /// Invariant: the same classes, and values within 0.02 (velocity factor) and 0.01 rad (tilt)
 /// of the answer as recorded, for paces 0.25× and 4× (against a robot that much faster), a
 /// wall, a ceiling, a tool rolled about its spray axis, and rotations drawn uniformly from
-/// SO(3) with translations up to 20 m.
+/// SO(3) with translations up to 20 m, and a recording that starts up to 200 ticks later (the
+/// feature steps then fall elsewhere along the path).
 #[test]
 fn answers_do_not_depend_on_pose_or_pace() {
     let robot = ControlParams::default();
@@ -77,6 +78,15 @@ fn answers_do_not_depend_on_pose_or_pace() {
                     model.infer_demonstration(&pose.samples(&demo), &pose.mesh(&part.mesh), pace);
                 same(
                     format!("{} {i} in pose {p} {pose:?}", family.name()),
+                    got.unwrap().rules,
+                );
+            }
+            // The recording started a tick or two later, up to a spacing along the path.
+            for _ in 0..2 {
+                let late = rng.random_range(1..200);
+                let got = model.infer_demonstration(&demo[late..], &part.mesh, pace);
+                same(
+                    format!("{} {i} recorded from tick {late}", family.name()),
                     got.unwrap().rules,
                 );
             }
