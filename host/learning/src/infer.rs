@@ -469,7 +469,7 @@ impl RuleModel {
             .map(|f| self.answer(f, &embedding))
             .collect::<Result<Vec<_>, _>>()?;
         let answer = Answer::mean(&answers).ok_or(ModelError::TooLittle { metres })?;
-        let mut inference = self.decide(features, &answer);
+        let mut inference = answer.decide(features);
         if !self.infers_proximity() {
             let rules = inference.rules.len().min(2);
             inference.rules.truncate(rules);
@@ -517,7 +517,7 @@ impl RuleModel {
         features: &[[f32; FEATURES]],
         cad: &CadEmbedding,
     ) -> Result<Inference, ModelError> {
-        Ok(self.decide(features, &self.answer(features, cad)?))
+        Ok(self.answer(features, cad)?.decide(features))
     }
 
     /// The network's answer to one demonstration's features.
@@ -569,19 +569,50 @@ impl RuleModel {
             values: std::array::from_fn(|k| values.get(k).copied().unwrap_or(neutral[k])),
         })
     }
+}
 
-    /// The rules knack injects from the network's answer to a demonstration's features: its
+/// The network's answer to one demonstration: each rule's class probabilities (velocity,
+/// orientation, and proximity where the model has the head) and the four regression values
+/// (velocity factor, tilt, proximity factor and threshold; neutral where the model has none).
+#[derive(Clone, Debug)]
+struct Answer {
+    probabilities: Vec<Vec<f32>>,
+    values: [f32; 4],
+}
+
+impl Answer {
+    /// The mean of the answers to one demonstration laid at several places along its path
+    /// ([`PHASES`]): probabilities and values averaged alike.
+    fn mean(answers: &[Answer]) -> Option<Answer> {
+        let first = answers.first()?;
+        let n = answers.len() as f32;
+        let mean = |pick: &dyn Fn(&Answer) -> f32| answers.iter().map(pick).sum::<f32>() / n;
+        Some(Answer {
+            probabilities: (0..first.probabilities.len())
+                .map(|r| {
+                    (0..first.probabilities[r].len())
+                        .map(|c| {
+                            mean(&|a: &Answer| a.probabilities[r].get(c).copied().unwrap_or(0.0))
+                        })
+                        .collect()
+                })
+                .collect(),
+            values: std::array::from_fn(|k| mean(&|a: &Answer| a.values[k])),
+        })
+    }
+
+    /// The rules knack injects from this answer to a demonstration's `features`: its
     /// classes, and per rule the value read from the demonstration where it settles, else the
     /// network's.
-    fn decide(&self, features: &[[f32; FEATURES]], answer: &Answer) -> Inference {
+    fn decide(&self, features: &[[f32; FEATURES]]) -> Inference {
         let pick = |p: &[f32]| {
             let best = (0..p.len()).fold(0, |b, i| if p[i] > p[b] { i } else { b });
             (best, p.get(best).copied().unwrap_or(0.0))
         };
-        let (vc, vp) = pick(&answer.probabilities[0]);
-        let (oc, op) = pick(&answer.probabilities[1]);
-        let raw = answer.values;
-        let proximity = answer.probabilities.get(2).map(|p| pick(p));
+        let (vc, vp) = pick(&self.probabilities[0]);
+        let (oc, op) = pick(&self.probabilities[1]);
+        let raw = self.values;
+        let proximity = self.probabilities.get(2).map(|p| pick(p));
         let threshold = raw[3].clamp(0.0, MAX_THRESHOLD_M);
         let reach = proximity.and_then(|(pc, _)| {
             let target = PROXIMITY_CLASSES.get(pc).copied()?;
@@ -621,37 +652,6 @@ impl RuleModel {
             inference.class_index.push(pc);
         }
         inference
-    }
-}
-
-/// The network's answer to one demonstration: each rule's class probabilities (velocity,
-/// orientation, and proximity where the model has the head) and the four regression values
-/// (velocity factor, tilt, proximity factor and threshold; neutral where the model has none).
-#[derive(Clone, Debug)]
-struct Answer {
-    probabilities: Vec<Vec<f32>>,
-    values: [f32; 4],
-}
-
-impl Answer {
-    /// The mean of the answers to one demonstration laid at several places along its path
-    /// ([`PHASES`]): probabilities and values averaged alike.
-    fn mean(answers: &[Answer]) -> Option<Answer> {
-        let first = answers.first()?;
-        let n = answers.len() as f32;
-        let mean = |pick: &dyn Fn(&Answer) -> f32| answers.iter().map(pick).sum::<f32>() / n;
-        Some(Answer {
-            probabilities: (0..first.probabilities.len())
-                .map(|r| {
-                    (0..first.probabilities[r].len())
-                        .map(|c| {
-                            mean(&|a: &Answer| a.probabilities[r].get(c).copied().unwrap_or(0.0))
-                        })
-                        .collect()
-                })
-                .collect(),
-            values: std::array::from_fn(|k| mean(&|a: &Answer| a.values[k])),
-        })
     }
 }
 
