@@ -14,7 +14,7 @@
 
 use knack_core::{ControlParams, RuleKind, RuleSet, Target};
 use knack_geometry::{workpiece, Family, Segmenter};
-use knack_learning::dataset::{as_shown, demonstrate, draw_proximity, draw_rules};
+use knack_learning::dataset::{demonstrate, draw_proximity, draw_rules, shown as shown_rules};
 use knack_learning::transfer::{fidelity, profile, transfer};
 use knack_learning::RuleModel;
 use knack_live::host_path;
@@ -73,9 +73,11 @@ fn main() -> anyhow::Result<()> {
                 ControlParams::default(),
             )?;
             let demo = shown.samples;
-            // What the demonstration shows is what can be transferred: a rule that acted on no
-            // tick of it (a proximity rule out-voted everywhere) is not in the truth.
-            let drawn_shown = as_shown(drawn, shown.acted);
+            // What the demonstration shows is what can be transferred: a rule that left no
+            // trace in it (a proximity rule out-voted everywhere, a velocity rule out-voted by
+            // one where the tool does not turn) is not in the truth.
+            let drawn_shown =
+                shown_rules(&*demo_path, drawn, shown.acted, ControlParams::default())?;
             hidden += usize::from(drawn_shown != drawn);
             let truth = RuleSet::new(&drawn_shown)?;
             let new_part = workpiece(target, seed + 7);

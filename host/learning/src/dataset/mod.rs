@@ -16,7 +16,9 @@ mod write;
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
 pub use robots::{column_ranges, Robots};
-pub use rules::{as_shown, draw_proximity, draw_rules};
+pub use rules::{as_shown, draw_proximity, draw_rules, inactive};
+
+use rules::out_voted;
 pub use write::{Summary, ARRAYS};
 
 use crate::features::{features, prepare, Pace, FEATURES};
@@ -33,7 +35,7 @@ use rand_chacha::ChaCha8Rng;
 use std::path::Path as FsPath;
 
 /// Version of the dataset layout and generator; bump on any change to what is written.
-pub const GENERATOR_VERSION: u32 = 10;
+pub const GENERATOR_VERSION: u32 = 11;
 
 /// What to generate.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
@@ -149,6 +151,8 @@ pub enum DatasetError {
     #[error(transparent)]
     Simulate(#[from] SimulateError),
     #[error(transparent)]
+    Rules(#[from] knack_core::RuleError),
+    #[error(transparent)]
     File(#[from] knack_formats::FileError),
     #[error(
         "{count} demonstrations at {per} per workpiece make {objects} workpiece(s); train, \
@@ -221,6 +225,34 @@ pub fn demonstrate_recorded<const N: usize>(
     Ok(Demonstration {
         samples: prepare(recorded, Pace::of(&params)).0,
         acted,
+    })
+}
+
+/// The rules a demonstration of `drawn` on `path` by `params` shows, `acted` its bits
+/// ([`Demonstration::acted`]): [`as_shown`], and a velocity rule out-voted by a proximity rule
+/// on every tick of its class where the tool does not turn labelled none as well. Such a rule
+/// still counts as acting there (it scales the torque, which is zero), but the run without it
+/// is the same to the bit; the two runs are compared only where a proximity rule deviates
+/// farther from 1 than the velocity rule, the only case in which that can happen.
+pub fn shown<const N: usize>(
+    path: &Path<N>,
+    drawn: [Rule; 3],
+    acted: u8,
+    params: ControlParams,
+) -> Result<[Rule; 3], DatasetError> {
+    let shown = as_shown(drawn, acted);
+    if !out_voted(&shown) {
+        return Ok(shown);
+    }
+    let mut without = shown;
+    without[0] = inactive(shown[0]);
+    let run = |rules: &[Rule; 3]| -> Result<_, DatasetError> {
+        Ok(demonstrate(path, &RuleSet::new(rules)?, params)?.samples)
+    };
+    Ok(if run(&shown)? == run(&without)? {
+        without
+    } else {
+        shown
     })
 }
 
@@ -297,7 +329,7 @@ fn demos(
             })?;
             Ok(Demo {
                 features: features(&shown.samples, Pace::of(&robot), skeleton),
-                rules: as_shown(rules, shown.acted),
+                rules: self::shown(path, rules, shown.acted, robot)?,
             })
         })
         .collect()
@@ -382,7 +414,7 @@ mod tests {
             let acted = run.unwrap().iter().fold(0, |m, o| m | o.rules_acted.bits());
             assert_eq!(demo.acted, acted);
         }
-        let shown = as_shown(drawn, demo.acted);
+        let shown = shown(path, drawn, demo.acted, ControlParams::default()).unwrap();
         if shown != drawn {
             let same = demonstration(path, &shown).samples == demo.samples;
             assert!(
@@ -411,7 +443,7 @@ mod tests {
                 let [v, o] = draw_rules(&mut rng);
                 let drawn = [v, o, draw_proximity(&mut near, nodes)];
                 let shown = assert_shown_as_run(&path, drawn, k == 0);
-                assert_eq!(shown[..2], drawn[..2], "a window has both classes");
+                assert_eq!(shown[1], drawn[1], "a window has both classes");
                 match (drawn[2].target, shown[2].target) {
                     (knack_core::Target::None, _) => {}
                     (_, knack_core::Target::None) => hidden += 1,
@@ -421,6 +453,46 @@ mod tests {
         }
         assert!(hidden > 0 && acting > 0, "hidden {hidden}, acting {acting}");
         eprintln!("proximity rules: {hidden} without a trace, {acting} acting");
+    }
+
+    #[test]
+    fn an_out_voted_velocity_rule_is_labelled_by_its_trace() {
+        // Invariant: a velocity rule out-voted by a farther proximity rule is labelled none
+        // exactly when the run without it is the same to the bit. Windows with a corner slow-
+        // down under 1.4x near every edge or crossing node within 20 to 80 mm, and a tilt or
+        // none: some such rules leave no trace (the tool never turns on a corner that is all
+        // near an edge node) and some do, or the test proves nothing.
+        use knack_core::{RuleKind, Target};
+        use rand::Rng;
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut hidden, mut kept) = (0, 0);
+        for index in 0..16 {
+            let part = workpiece(Family::Window, 1000 + index);
+            let path = knack_live::host_path(&Segmenter::default().tag(&part.path())).unwrap();
+            let velocity = Rule::new(
+                RuleKind::VelocityScale,
+                Target::Corner,
+                rng.random_range(0.65..0.95),
+            );
+            let tilt = match rng.random_bool(0.5) {
+                true => Rule::new(RuleKind::OrientationOffset, Target::Straight, -0.2),
+                false => Rule::new(RuleKind::OrientationOffset, Target::None, 0.0),
+            };
+            let node = [Target::Edge, Target::Crossing][index as usize % 2];
+            let near = Rule::proximity(node, 1.4, rng.random_range(0.02..0.08));
+            let drawn = [velocity, tilt, near];
+            let shown = assert_shown_as_run(&path, drawn, false);
+            let without = [inactive(velocity), tilt, near];
+            let same =
+                demonstration(&path, &without).samples == demonstration(&path, &drawn).samples;
+            assert_eq!(shown[0].target == Target::None, same, "{drawn:?}");
+            match same {
+                true => hidden += 1,
+                false => kept += 1,
+            }
+        }
+        assert!(hidden > 0 && kept > 0, "hidden {hidden}, kept {kept}");
+        eprintln!("out-voted velocity rules: {hidden} without a trace, {kept} with one");
     }
 
     #[test]

@@ -4,8 +4,8 @@
 //! skeleton has nodes, a proximity rule active with p = 1/2, targeting edge or crossing half
 //! each (the type the part has, if it has one), threshold U(20, 80) mm, factor U(0.5, 0.9) or
 //! U(1.1, 1.5) half each. Inactive rules are labelled class `none` with the neutral value
-//! (1.0, 0.0, 1.0; threshold 0), and so is a rule that acted on no tick of its demonstration
-//! ([`as_shown`]).
+//! (1.0, 0.0, 1.0; threshold 0), and so is a rule that left no trace in its demonstration
+//! ([`as_shown`], [`super::shown`]).
 
 use knack_core::{Rule, RuleKind, Target};
 use rand::Rng;
@@ -103,17 +103,33 @@ pub fn as_shown<const N: usize>(rules: [Rule; N], acted: u8) -> [Rule; N] {
     let mut shown = rules;
     for (i, rule) in shown.iter_mut().enumerate() {
         if rule.target != Target::None && acted & (1 << i) == 0 {
-            *rule = Rule {
-                target: Target::None,
-                value: if rule.kind == RuleKind::OrientationOffset {
-                    0.0
-                } else {
-                    1.0
-                },
-                threshold: 0.0,
-                ..*rule
-            };
+            *rule = inactive(*rule);
         }
     }
     shown
+}
+
+/// `rule` made inactive: class `none` with its kind's neutral value.
+pub fn inactive(rule: Rule) -> Rule {
+    Rule {
+        target: Target::None,
+        value: if rule.kind == RuleKind::OrientationOffset {
+            0.0
+        } else {
+            1.0
+        },
+        threshold: 0.0,
+        ..rule
+    }
+}
+
+/// Whether the velocity rule of `[velocity, orientation, proximity]` can be out-voted on every
+/// tick it acts on: the proximity rule is active and farther from 1, so it takes the force
+/// wherever the tool is near its nodes, and the velocity rule then only scales the torque,
+/// which changes nothing where the tool does not turn ([`super::shown`] runs it to know).
+pub fn out_voted(rules: &[Rule; 3]) -> bool {
+    let [velocity, _, proximity] = rules;
+    velocity.target != Target::None
+        && proximity.target != Target::None
+        && (proximity.value - 1.0).abs() > (velocity.value - 1.0).abs()
 }
