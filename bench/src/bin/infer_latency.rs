@@ -3,7 +3,8 @@
 //! `infer_latency MODEL.onnx DATA_DIR RUNS` takes the first test sample of DATA_DIR (its
 //! features and its workpiece's cloud) and times, as JSON lines, `RuleModel::infer` (cloud and
 //! demonstration), `RuleModel::infer_embedded` (the demonstration, with its workpiece's CAD
-//! embedding computed once beforehand) and `RuleModel::embed` (the cloud alone).
+//! embedding computed once beforehand), `RuleModel::embed` (the cloud alone) and
+//! `RuleModel::load` (reading, analysing and optimising the ONNX file; a twentieth of the runs).
 //! `train/bench_inference.py` runs this and onnxruntime on the same model, input and cut, in
 //! one run.
 
@@ -53,5 +54,10 @@ fn main() -> anyhow::Result<()> {
         })?,
     );
     report("cad", time(runs, || Ok(model.embed(cloud).map(drop)?))?);
+    let loads = runs.div_ceil(20);
+    report(
+        "load",
+        time(loads, || Ok(RuleModel::load(Path::new(&args[1])).map(drop)?))?,
+    );
     Ok(())
 }
