@@ -57,7 +57,10 @@ fn main() -> anyhow::Result<()> {
     let loads = runs.div_ceil(20);
     report(
         "load",
-        time(loads, || Ok(RuleModel::load(Path::new(&args[1])).map(drop)?))?,
+        time(
+            loads,
+            || Ok(RuleModel::load(Path::new(&args[1])).map(drop)?),
+        )?,
     );
     Ok(())
 }

@@ -317,7 +317,7 @@ fn demos(
             let set = RuleSet::new(&rules).map_err(|e| fail(e.to_string()))?;
             let robot = robots.next(&mut drawn).map_err(fail)?;
             let recorder = recording.recorder(robot.rate_hz, mix(noise, k, 5));
-            let shown = demonstrate_recorded(path, &set, robot, recorder).map_err(|e| {
+            let run = demonstrate_recorded(path, &set, robot, recorder).map_err(|e| {
                 match robots.varied {
                     // A drawn robot is not in any file: name it.
                     true => fail(format!(
@@ -328,8 +328,8 @@ fn demos(
                 }
             })?;
             Ok(Demo {
-                features: features(&shown.samples, Pace::of(&robot), skeleton),
-                rules: self::shown(path, rules, shown.acted, robot)?,
+                features: features(&run.samples, Pace::of(&robot), skeleton),
+                rules: shown(path, rules, run.acted, robot)?,
             })
         })
         .collect()
