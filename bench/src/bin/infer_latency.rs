@@ -40,9 +40,10 @@ fn main() -> anyhow::Result<()> {
     let features = data.features_of(0);
     let cloud = &data.clouds[data.object[0]];
     let embedding = model.embed(cloud)?;
-    let report = |part: &str, (median, p99): (f64, f64)| {
+    let report_of = |part: &str, runs: usize, (median, p99): (f64, f64)| {
         println!("{{\"engine\": \"tract\", \"part\": \"{part}\", \"steps\": {}, \"runs\": {runs}, \"median_ms\": {median:.4}, \"p99_ms\": {p99:.4}}}", features.len());
     };
+    let report = |part: &str, times| report_of(part, runs, times);
     report(
         "whole",
         time(runs, || Ok(model.infer(features, cloud).map(drop)?))?,
@@ -55,8 +56,9 @@ fn main() -> anyhow::Result<()> {
     );
     report("cad", time(runs, || Ok(model.embed(cloud).map(drop)?))?);
     let loads = runs.div_ceil(20);
-    report(
+    report_of(
         "load",
+        loads,
         time(
             loads,
             || Ok(RuleModel::load(Path::new(&args[1])).map(drop)?),

@@ -232,8 +232,9 @@ pub fn demonstrate_recorded<const N: usize>(
 /// ([`Demonstration::acted`]): [`as_shown`], and a velocity rule out-voted by a proximity rule
 /// on every tick of its class where the tool does not turn labelled none as well. Such a rule
 /// still counts as acting there (it scales the torque, which is zero), but the run without it
-/// is the same to the bit; the two runs are compared only where a proximity rule deviates
-/// farther from 1 than the velocity rule, the only case in which that can happen.
+/// has the same pose at every tick, to the bit; the two runs are compared only where a
+/// proximity rule deviates farther from 1 than the velocity rule, the only case in which that
+/// can happen (about 6 % of window and frame demonstrations: two more runs each).
 pub fn shown<const N: usize>(
     path: &Path<N>,
     drawn: [Rule; 3],
@@ -246,10 +247,16 @@ pub fn shown<const N: usize>(
     }
     let mut without = shown;
     without[0] = inactive(shown[0]);
-    let run = |rules: &[Rule; 3]| -> Result<_, DatasetError> {
-        Ok(demonstrate(path, &RuleSet::new(rules)?, params)?.samples)
+    // Every tick's pose, bit for bit.
+    let poses = |rules: &[Rule; 3]| -> Result<Vec<[u32; 7]>, DatasetError> {
+        let mut poses = Vec::new();
+        simulate(path, &RuleSet::new(rules)?, params, None, |o| {
+            let (p, q) = (o.pose.position, o.pose.orientation.coords);
+            poses.push([p.x, p.y, p.z, q.x, q.y, q.z, q.w].map(f32::to_bits));
+        })?;
+        Ok(poses)
     };
-    Ok(if run(&shown)? == run(&without)? {
+    Ok(if poses(&shown)? == poses(&without)? {
         without
     } else {
         shown
@@ -426,7 +433,7 @@ mod tests {
     }
 
     #[test]
-    fn a_label_leaves_out_only_proximity_rules_without_a_trace_in_the_run() {
+    fn a_label_leaves_out_only_rules_without_a_trace_in_the_run() {
         // Invariant: see assert_shown_as_run. Windows, every rule kind drawn at random, 60
         // demonstrations: some proximity rules are out-voted everywhere and some act, or the
         // test proves nothing.
@@ -478,13 +485,22 @@ mod tests {
                 true => Rule::new(RuleKind::OrientationOffset, Target::Straight, -0.2),
                 false => Rule::new(RuleKind::OrientationOffset, Target::None, 0.0),
             };
-            let node = [Target::Edge, Target::Crossing][index as usize % 2];
+            let crossings = part.skeleton.counts()[1] > 0;
+            let node = match index % 2 == 1 && crossings {
+                true => Target::Crossing,
+                false => Target::Edge,
+            };
             let near = Rule::proximity(node, 1.4, rng.random_range(0.02..0.08));
             let drawn = [velocity, tilt, near];
             let shown = assert_shown_as_run(&path, drawn, false);
-            let without = [inactive(velocity), tilt, near];
-            let same =
-                demonstration(&path, &without).samples == demonstration(&path, &drawn).samples;
+            assert_eq!(shown[2], near, "the proximity rule acts");
+            // Independently of the label's own check: every tick's output, from another run.
+            let run = |rules: &[Rule; 3]| {
+                let set = RuleSet::new(rules).unwrap();
+                let run = knack_live::simulate::simulate_all(&path, &set, Default::default(), None);
+                run.unwrap().iter().map(|o| o.pose).collect::<Vec<_>>()
+            };
+            let same = run(&[inactive(velocity), tilt, near]) == run(&drawn);
             assert_eq!(shown[0].target == Target::None, same, "{drawn:?}");
             match same {
                 true => hidden += 1,
