@@ -234,7 +234,7 @@ pub fn demonstrate_recorded<const N: usize>(
 /// still counts as acting there (it scales the torque, which is zero), but the run without it
 /// has the same pose at every tick, to the bit; the two runs are compared only where a
 /// proximity rule deviates farther from 1 than the velocity rule, the only case in which that
-/// can happen (about 6 % of window and frame demonstrations: two more runs each).
+/// can happen (18 of 400 random window demonstrations: two more runs each).
 pub fn shown<const N: usize>(
     path: &Path<N>,
     drawn: [Rule; 3],
