@@ -16,10 +16,10 @@ mod write;
 pub use parts::{generate_from, read_parts, Part, Parts, PartsSpec};
 pub use read::{read_split, SplitData};
 pub use robots::{column_ranges, Robots};
-pub use rules::{as_shown, draw_proximity, draw_rules, inactive};
-
-use rules::out_voted;
+pub use rules::{as_shown, draw_proximity, draw_rules};
 pub use write::{Summary, ARRAYS};
+
+use rules::{inactive, out_voted};
 
 use crate::features::{features, prepare, Pace, FEATURES};
 use crate::recording::{Recorder, Recording};
